@@ -1,0 +1,222 @@
+"""The lifting cost: effort plus cubic constraint penalties, for one or many trajectories.
+
+J = ∫ Σ_i (M_i / S_i)² dt  (objective `mur`, the paper's Eq. 1; `moment`: ∫ Σ M_i² dt)
+  + Σ_c w_c ∫ Σ max(0, v_c)³ dt    for each constraint type c (the paper's cubic penalties):
+
+- range: angle outside the joint range (rad);
+- strength: |M| above the strength S, as MUR − 1;
+- balance: centre of mass of body and load outside the heel–toe base of support (m);
+- penetration: the load (its centre, at the grip) inside the shank, thigh or trunk,
+  each a capsule of the segment's radius around the joint-to-joint line (m).
+
+Integrals use the trapezoidal rule over the task's k intervals (k + 1 instants).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from liftmj import anthropometry
+from liftmj import model as lmodel
+from liftmj.dynamics import InverseDynamics, Kinetics
+from liftmj.strength import JointStrength
+from liftmj.task import JOINTS, Task
+from liftmj.trajectory import Planner, Samples
+
+#: Penalty (constraint) types, in reporting order.
+CONSTRAINTS: tuple[str, ...] = ("range", "strength", "balance", "penetration")
+
+#: Segments the load must not enter: (name, index of its proximal and distal point).
+_BARRIER_SEGMENTS: tuple[tuple[str, int, int], ...] = (
+    ("shank", 0, 1), ("thigh", 1, 2), ("trunk", 2, 3),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """Everything about one trajectory, at the k + 1 sample instants.
+
+    Attributes:
+        genes: (n_genes,) knot angles, rad.
+        time_s: (k+1,) s.
+        angle, velocity, acceleration: (k+1, 5) paper angles, rad, rad/s, rad/s².
+        moment: (k+1, 5) net joint moments, N·m (positive increases the paper angle).
+        strength: (k+1, 5) strength in the moment's direction, N·m (> 0).
+        strength_positive, strength_negative: (k+1, 5) strength of the muscles acting to
+            increase / decrease the angle, N·m.
+        strength_edge: (k+1, 5) bool, strength held at the edge of its measured range.
+        mur: (k+1, 5) muscular utilisation ratio |M| / S.
+        power: (k+1, 5) joint power M θ̇, W.
+        kinetics: Ground reaction, centre of pressure, centre of mass and points.
+        terms: Effort and each penalty (the J contributions).
+        violations: Largest violation of each constraint type (its SI unit).
+        J: Total cost.
+    """
+
+    genes: np.ndarray
+    time_s: np.ndarray
+    angle: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    moment: np.ndarray
+    strength: np.ndarray
+    strength_positive: np.ndarray
+    strength_negative: np.ndarray
+    strength_edge: np.ndarray
+    mur: np.ndarray
+    power: np.ndarray
+    kinetics: Kinetics
+    terms: dict[str, float]
+    violations: dict[str, float]
+    J: float
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points p to segments a–b; arrays (..., 2) -> (...)."""
+    ab = b - a
+    t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+
+
+class Problem:
+    """The optimisation problem of one task: genes -> J.
+
+    Attributes:
+        task: The task.
+        planner: Genes -> joint trajectories.
+        model: The fixed-foot scaled model (what `model.xml` holds).
+        dynamics: Batched inverse dynamics (on the ground-reaction variant).
+        strength: The subject's joint strength.
+    """
+
+    def __init__(self, task: Task, *, samples: int | None = None, nthread: int | None = None):
+        """Build the model, trajectory matrices and strength of a task.
+
+        Args:
+            task: The task.
+            samples: Integration intervals k (default `task.samples`).
+            nthread: Threads for the batched dynamics (default all CPUs).
+        """
+        self.task = task
+        self.planner = Planner(task, samples=samples)
+        self.model = lmodel.for_task(task)
+        self.dynamics = InverseDynamics(lmodel.for_task(task, ground_reaction=True),
+                                        nthread=nthread)
+        sub = task.subject
+        self.strength = JointStrength.for_subject(
+            mass_kg=sub.mass_kg, stature_m=sub.stature_m, age_years=sub.age_years,
+            gender=sub.gender, kind=task.strength, coefficients=task.strength_coefficients,
+        )
+        body = anthropometry.body(sub.mass_kg, sub.stature_m)
+        self.heel_x_m = -body.heel_m
+        self.toe_x_m = body.toe_m
+        self.barrier_radius_m = np.array(
+            [body.segments[name].radius_m for name, _, _ in _BARRIER_SEGMENTS]
+        )
+        self._ranges = task.ranges_rad()
+        dt = np.diff(self.planner.time_s)
+        self._weights = np.zeros(len(self.planner.time_s))  # trapezoidal rule
+        self._weights[:-1] += 0.5 * dt
+        self._weights[1:] += 0.5 * dt
+        self.evaluations = 0
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """Gene bounds, (n_genes, 2), rad."""
+        return self.planner.bounds
+
+    @property
+    def n_genes(self) -> int:
+        """Number of genes."""
+        return self.planner.n_genes
+
+    def _kinetics(self, kin: Samples) -> Kinetics:
+        return self.dynamics(lmodel.paper_to_qpos(kin.angle), kin.velocity, kin.acceleration)
+
+    def _violations(self, kin: Samples, k: Kinetics, mur: np.ndarray) -> dict[str, np.ndarray]:
+        """Per-instant violations, each (..., k+1, m) with m per-type columns, SI units."""
+        lo, hi = self._ranges[:, 0], self._ranges[:, 1]
+        com_x = k.com[..., 0]
+        pts = k.points
+        load = k.load[..., None, :]
+        depth = [
+            self.barrier_radius_m[i] - _point_segment_distance(load[..., 0, :], pts[..., a, :],
+                                                               pts[..., b, :])
+            for i, (_, a, b) in enumerate(_BARRIER_SEGMENTS)
+        ]
+        return {
+            "range": np.maximum(np.maximum(lo - kin.angle, kin.angle - hi), 0.0),
+            "strength": np.maximum(mur - 1.0, 0.0),
+            "balance": np.maximum(np.maximum(self.heel_x_m - com_x, com_x - self.toe_x_m),
+                                  0.0)[..., None],
+            "penetration": np.maximum(np.stack(depth, axis=-1), 0.0),
+        }
+
+    def _integrate(self, per_instant: np.ndarray) -> np.ndarray:
+        """∫ f dt for f of shape (..., k+1) -> (...)."""
+        return per_instant @ self._weights
+
+    def _terms(self, kin: Samples, k: Kinetics) -> tuple[dict, np.ndarray, dict]:
+        strength = self.strength(kin.angle, kin.velocity, k.moment)
+        mur = np.abs(k.moment) / strength
+        if self.task.objective == "mur":
+            effort = np.sum(mur**2, axis=-1)
+        else:
+            effort = np.sum(k.moment**2, axis=-1)
+        viol = self._violations(kin, k, mur)
+        weights = dataclasses.asdict(self.task.penalties)
+        terms = {"effort": self._integrate(effort)}
+        for name in CONSTRAINTS:
+            terms[name] = weights[name] * self._integrate(np.sum(viol[name] ** 3, axis=-1))
+        return terms, strength, viol
+
+    def cost(self, genes: np.ndarray) -> np.ndarray | float:
+        """J of one gene vector (-> float) or of a population (n, n_genes) (-> (n,)).
+
+        The whole population goes through MuJoCo in one batched call.
+        """
+        g = np.asarray(genes, dtype=float)
+        single = g.ndim == 1
+        g2 = g[None] if single else g
+        kin = self.planner.sample(g2)
+        terms, _, _ = self._terms(kin, self._kinetics(kin))
+        self.evaluations += len(g2)
+        total = np.sum(np.stack(list(terms.values())), axis=0)
+        total = np.where(np.isfinite(total), total, np.inf)
+        return float(total[0]) if single else total
+
+    def __call__(self, genes: np.ndarray) -> np.ndarray | float:
+        """Same as `cost`."""
+        return self.cost(genes)
+
+    def evaluate(self, genes: np.ndarray) -> Evaluation:
+        """Full time histories and the cost broken into its terms for one gene vector."""
+        g = np.asarray(genes, dtype=float).reshape(-1)
+        kin = self.planner.sample(g)
+        k = self._kinetics(kin)
+        terms, strength, viol = self._terms(kin, k)
+        pos, neg = self.strength.both_directions(kin.angle, kin.velocity)
+        terms_f = {name: float(value) for name, value in terms.items()}
+        return Evaluation(
+            genes=g,
+            time_s=kin.time_s,
+            angle=kin.angle,
+            velocity=kin.velocity,
+            acceleration=kin.acceleration,
+            moment=k.moment,
+            strength=strength,
+            strength_positive=pos,
+            strength_negative=neg,
+            strength_edge=self.strength.edge_mask(kin.angle, kin.velocity, k.moment),
+            mur=np.abs(k.moment) / strength,
+            power=k.moment * kin.velocity,
+            kinetics=k,
+            terms=terms_f,
+            violations={name: float(np.max(v)) for name, v in viol.items()},
+            J=float(sum(terms_f.values())),
+        )
+
+
+__all__ = ["CONSTRAINTS", "JOINTS", "Evaluation", "Problem"]

@@ -1,0 +1,434 @@
+"""The lifting task: validated inputs, TOML in and out, and the paper's sample.
+
+Angles are in degrees here, at the user's edge, in the paper's convention (REFERENCE §1):
+ankle (foot to shank, 90 = shank vertical), knee and hip and elbow (interior angles, 180 =
+straight), shoulder (trunk downward to upper arm, forward positive). Everything downstream
+works in SI units; use the `*_rad` properties.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import functools
+import math
+import os
+import tomllib
+from importlib import resources
+from typing import Any
+
+import numpy as np
+import tomli_w
+
+#: Joint names, proximal to distal.
+JOINTS: tuple[str, ...] = ("ankle", "knee", "hip", "shoulder", "elbow")
+GENDERS = ("male", "female")
+STRENGTH_KINDS = ("dynamic", "static")
+OBJECTIVES = ("mur", "moment")
+BASES = ("poly",)
+COUPLINGS = ("good", "fair", "poor")
+
+# Accepted ranges of the scalar inputs: (low, high, inclusive-low). Wide enough for adults,
+# tight enough to catch unit mistakes (centimetres for metres, grams for kilograms).
+_STATURE_M = (1.0, 2.3)
+_AGE_YEARS = (16.0, 90.0)
+_BODY_MASS_KG = (25.0, 250.0)
+_LOAD_MASS_KG = (0.0, 100.0)
+_BOX_M = (0.01, 1.5)
+_DURATION_S = (0.1, 60.0)
+_SAMPLES = (8, 100_000)
+
+
+def _fail(field: str, value: Any, accepted: str) -> ValueError:
+    return ValueError(f"{field} = {value!r} is invalid: expected {accepted}")
+
+
+def _finite(field: str, value: Any) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise _fail(field, value, "a number") from None
+    if isinstance(value, bool) or not math.isfinite(x):
+        raise _fail(field, value, "a finite number")
+    return x
+
+
+def _in_range(field: str, value: Any, bounds: tuple[float, float], unit: str) -> float:
+    x = _finite(field, value)
+    lo, hi = bounds
+    if not lo <= x <= hi:
+        raise _fail(field, value, f"a value in [{lo:g}, {hi:g}] {unit}")
+    return x
+
+
+def _positive(field: str, value: Any, bounds: tuple[float, float], unit: str) -> float:
+    x = _in_range(field, value, bounds, unit)
+    if x <= 0:
+        raise _fail(field, value, f"a value > 0 and <= {bounds[1]:g} {unit}")
+    return x
+
+
+def _choice(field: str, value: Any, choices: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value.lower() not in choices:
+        raise _fail(field, value, "one of " + ", ".join(choices))
+    return value.lower()
+
+
+def _angles(field: str, value: Any) -> tuple[float, ...]:
+    try:
+        items = list(value)
+    except TypeError:
+        raise _fail(field, value, "5 angles (ankle, knee, hip, shoulder, elbow) in degrees") from None
+    if isinstance(value, str) or len(items) != len(JOINTS):
+        raise _fail(field, value, "5 angles (ankle, knee, hip, shoulder, elbow) in degrees")
+    return tuple(_finite(f"{field}[{JOINTS[i]}]", v) for i, v in enumerate(items))
+
+
+@functools.cache
+def default_ranges_deg() -> dict[str, tuple[float, float]]:
+    """Default joint ranges (paper convention, degrees) from `data/joint_ranges.toml`."""
+    text = resources.files("liftmj").joinpath("data/joint_ranges.toml").read_text("utf-8")
+    rows = tomllib.loads(text)["ranges_deg"]
+    return {j: (float(rows[j][0]), float(rows[j][1])) for j in JOINTS}
+
+
+@dataclasses.dataclass(frozen=True)
+class Subject:
+    """The person lifting.
+
+    Attributes:
+        mass_kg: Body mass.
+        stature_m: Standing height.
+        age_years: Age; strength is scaled by the paper's age factor.
+        gender: `male` or `female`.
+    """
+
+    mass_kg: float = 65.0
+    stature_m: float = 1.65
+    age_years: float = 25.0
+    gender: str = "male"
+
+    def __post_init__(self) -> None:
+        set_ = functools.partial(object.__setattr__, self)
+        set_("mass_kg", _positive("subject.mass_kg", self.mass_kg, _BODY_MASS_KG, "kg"))
+        set_("stature_m", _in_range("subject.stature_m", self.stature_m, _STATURE_M, "m"))
+        set_("age_years", _in_range("subject.age_years", self.age_years, _AGE_YEARS, "years"))
+        set_("gender", _choice("subject.gender", self.gender, GENDERS))
+
+
+@dataclasses.dataclass(frozen=True)
+class Load:
+    """The load, a box held at the grip (centred on the hands).
+
+    Attributes:
+        mass_kg: Load mass (0 for an empty-handed motion).
+        depth_m: Sagittal depth of the box (front to back).
+        height_m: Height of the box.
+    """
+
+    mass_kg: float = 5.0
+    depth_m: float = 0.30
+    height_m: float = 0.20
+
+    def __post_init__(self) -> None:
+        set_ = functools.partial(object.__setattr__, self)
+        set_("mass_kg", _in_range("load.mass_kg", self.mass_kg, _LOAD_MASS_KG, "kg"))
+        set_("depth_m", _positive("load.depth_m", self.depth_m, _BOX_M, "m"))
+        set_("height_m", _positive("load.height_m", self.height_m, _BOX_M, "m"))
+
+
+@dataclasses.dataclass(frozen=True)
+class Penalties:
+    """Weights of the cubic constraint penalties, w · ∫ Σ max(0, violation)³ dt.
+
+    Violations are in SI units: joint range in rad, strength excess as the MUR above 1,
+    balance and penetration in m. The weights make a violation of about 1°, 0.1 MUR,
+    1 cm and 1 cm cost roughly as much as a whole feasible lift's effort.
+
+    Attributes:
+        range: Weight of leaving a joint range (1/(rad³·s)).
+        strength: Weight of a moment above strength (1/s).
+        balance: Weight of the centre of mass outside heel–toe (1/(m³·s)).
+        penetration: Weight of the load entering shank, thigh or trunk (1/(m³·s)).
+    """
+
+    range: float = 2.0e5
+    strength: float = 1.0e3
+    balance: float = 1.0e6
+    penetration: float = 1.0e6
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = _in_range(f"penalties.{f.name}", getattr(self, f.name), (0.0, 1e15), "")
+            object.__setattr__(self, f.name, value)
+
+
+@dataclasses.dataclass(frozen=True)
+class Niosh:
+    """Work organisation for the NIOSH lifting equation.
+
+    Attributes:
+        frequency_per_min: Lifts per minute (0.2 = one lift every 5 minutes).
+        duration_h: Work duration in hours (≤1, 1–2 or 2–8 h categories).
+        coupling: Hand-to-load coupling: `good`, `fair` or `poor`.
+    """
+
+    frequency_per_min: float = 0.2
+    duration_h: float = 1.0
+    coupling: str = "fair"
+
+    def __post_init__(self) -> None:
+        set_ = functools.partial(object.__setattr__, self)
+        set_(
+            "frequency_per_min",
+            _positive("niosh.frequency_per_min", self.frequency_per_min, (0.0, 60.0), "lifts/min"),
+        )
+        set_("duration_h", _positive("niosh.duration_h", self.duration_h, (0.0, 8.0), "h"))
+        set_("coupling", _choice("niosh.coupling", self.coupling, COUPLINGS))
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """A lifting task: who lifts what, how fast, from which posture to which.
+
+    Attributes:
+        subject: The person.
+        load: The load.
+        duration_s: Lift duration.
+        start_deg: Start angles (ankle, knee, hip, shoulder, elbow), degrees.
+        end_deg: End angles, degrees.
+        start_velocity_deg_s: Start angular velocities, degrees/s.
+        end_velocity_deg_s: End angular velocities, degrees/s.
+        start_acceleration_deg_s2: Start angular accelerations, degrees/s².
+        end_acceleration_deg_s2: End angular accelerations, degrees/s².
+        strength: `dynamic` S(θ, θ̇) or `static` S(θ).
+        strength_coefficients: Path of a user's strength coefficient file, or None.
+        objective: `mur` (∫ Σ (M/S)² dt, the paper's Eq. 1) or `moment` (∫ Σ M² dt).
+        ranges_deg: Joint ranges by joint name, (low, high) degrees.
+        penalties: Constraint penalty weights.
+        samples: Number of integration intervals k over the lift.
+        basis: Trajectory family (`poly`: polynomial through interior angle knots).
+        basis_size: Free parameters per joint (2 with fixed end accelerations is the paper's
+            7th-order polynomial).
+        free_end_acceleration: If true, end accelerations are not fixed; the basis uses
+            two more interior knots instead.
+        niosh: Work organisation for the NIOSH lifting equation.
+    """
+
+    subject: Subject = dataclasses.field(default_factory=Subject)
+    load: Load = dataclasses.field(default_factory=Load)
+    duration_s: float = 1.5
+    start_deg: tuple[float, ...] = (50.0, 5.0, 15.0, 40.0, 145.0)
+    end_deg: tuple[float, ...] = (90.0, 180.0, 180.0, 10.0, 180.0)
+    start_velocity_deg_s: tuple[float, ...] = (0.0,) * 5
+    end_velocity_deg_s: tuple[float, ...] = (0.0,) * 5
+    start_acceleration_deg_s2: tuple[float, ...] = (0.0,) * 5
+    end_acceleration_deg_s2: tuple[float, ...] = (0.0,) * 5
+    strength: str = "dynamic"
+    strength_coefficients: str | None = None
+    objective: str = "mur"
+    ranges_deg: dict[str, tuple[float, float]] = dataclasses.field(
+        default_factory=default_ranges_deg
+    )
+    penalties: Penalties = dataclasses.field(default_factory=Penalties)
+    samples: int = 60
+    basis: str = "poly"
+    basis_size: int = 2
+    free_end_acceleration: bool = False
+    niosh: Niosh = dataclasses.field(default_factory=Niosh)
+
+    def __post_init__(self) -> None:
+        set_ = functools.partial(object.__setattr__, self)
+        for name, kind in (("subject", Subject), ("load", Load), ("penalties", Penalties),
+                           ("niosh", Niosh)):
+            if not isinstance(getattr(self, name), kind):
+                raise _fail(name, getattr(self, name), f"a liftmj.{kind.__name__}")
+        set_("duration_s", _positive("duration_s", self.duration_s, _DURATION_S, "s"))
+        for name in ("start_deg", "end_deg", "start_velocity_deg_s", "end_velocity_deg_s",
+                     "start_acceleration_deg_s2", "end_acceleration_deg_s2"):
+            set_(name, _angles(name, getattr(self, name)))
+        set_("strength", _choice("strength", self.strength, STRENGTH_KINDS))
+        if self.strength_coefficients is not None:
+            path = os.fspath(self.strength_coefficients)
+            if not os.path.isfile(path):
+                raise _fail("strength_coefficients", path, "an existing coefficient file")
+            set_("strength_coefficients", path)
+        set_("objective", _choice("objective", self.objective, OBJECTIVES))
+        set_("ranges_deg", self._checked_ranges(self.ranges_deg))
+        samples = self.samples
+        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)):
+            raise _fail("samples", samples, "a whole number of integration intervals")
+        lo, hi = _SAMPLES
+        if not lo <= samples <= hi:
+            raise _fail("samples", samples, f"a whole number in [{lo}, {hi}]")
+        set_("samples", int(samples))
+        set_("basis", _choice("basis", self.basis, BASES))
+        size = self.basis_size
+        if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not 1 <= size <= 12:
+            raise _fail("basis_size", size, "a whole number of free parameters per joint in [1, 12]")
+        set_("basis_size", int(size))
+        if not isinstance(self.free_end_acceleration, bool):
+            raise _fail("free_end_acceleration", self.free_end_acceleration, "true or false")
+        for name in ("start_deg", "end_deg"):
+            for joint, angle in zip(JOINTS, getattr(self, name), strict=True):
+                lo, hi = self.ranges_deg[joint]
+                if not lo <= angle <= hi:
+                    raise _fail(
+                        f"{name}[{joint}]", angle,
+                        f"an angle within the joint range [{lo:g}, {hi:g}] deg "
+                        f"(widen ranges_deg.{joint} if this posture is intended)",
+                    )
+
+    @staticmethod
+    def _checked_ranges(ranges: Any) -> dict[str, tuple[float, float]]:
+        if not isinstance(ranges, dict):
+            raise _fail("ranges_deg", ranges, "a table of joint -> [low, high] degrees")
+        unknown = set(ranges) - set(JOINTS)
+        if unknown:
+            raise _fail("ranges_deg", sorted(unknown)[0], "joint names " + ", ".join(JOINTS))
+        out = dict(default_ranges_deg())
+        for joint, pair in ranges.items():
+            field = f"ranges_deg.{joint}"
+            try:
+                lo, hi = (_finite(field, v) for v in pair)
+            except (TypeError, ValueError):
+                raise _fail(field, pair, "[low, high] in degrees with low < high") from None
+            if not -360.0 <= lo < hi <= 360.0:
+                raise _fail(field, list(pair), "[low, high] in degrees, -360 <= low < high <= 360")
+            out[joint] = (lo, hi)
+        return out
+
+    # -- SI views ---------------------------------------------------------------------------
+
+    def boundary_rad(self) -> np.ndarray:
+        """Boundary conditions, (6, 5): start θ, θ̇, θ̈ then end θ, θ̇, θ̈ (rad, rad/s, rad/s²)."""
+        rows = (self.start_deg, self.start_velocity_deg_s, self.start_acceleration_deg_s2,
+                self.end_deg, self.end_velocity_deg_s, self.end_acceleration_deg_s2)
+        return np.radians(np.array(rows, dtype=float))
+
+    def ranges_rad(self) -> np.ndarray:
+        """Joint ranges, (5, 2), rad."""
+        return np.radians(np.array([self.ranges_deg[j] for j in JOINTS], dtype=float))
+
+    def replace(self, **changes: Any) -> Task:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    # -- the paper's sample -------------------------------------------------------------------
+
+    @classmethod
+    def sample(cls) -> Task:
+        """The paper's sample run: a 25-year-old, 65 kg, 1.65 m man lifts 5 kg in 1.5 s."""
+        return cls()
+
+    # -- TOML ---------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """The case-file form (nested tables, lists, no None values)."""
+        lift = {
+            "duration_s": self.duration_s,
+            "start_deg": list(self.start_deg),
+            "end_deg": list(self.end_deg),
+            "start_velocity_deg_s": list(self.start_velocity_deg_s),
+            "end_velocity_deg_s": list(self.end_velocity_deg_s),
+            "start_acceleration_deg_s2": list(self.start_acceleration_deg_s2),
+            "end_acceleration_deg_s2": list(self.end_acceleration_deg_s2),
+        }
+        strength: dict[str, Any] = {"kind": self.strength}
+        if self.strength_coefficients is not None:
+            strength["coefficients"] = self.strength_coefficients
+        return {
+            "subject": dataclasses.asdict(self.subject),
+            "load": dataclasses.asdict(self.load),
+            "lift": lift,
+            "strength": strength,
+            "cost": {"objective": self.objective, "samples": self.samples},
+            "penalties": dataclasses.asdict(self.penalties),
+            "ranges_deg": {j: list(self.ranges_deg[j]) for j in JOINTS},
+            "trajectory": {
+                "basis": self.basis,
+                "basis_size": self.basis_size,
+                "free_end_acceleration": self.free_end_acceleration,
+            },
+            "niosh": dataclasses.asdict(self.niosh),
+        }
+
+    def to_toml(self) -> str:
+        """The task as a case file (TOML text) that `from_toml` reads back."""
+        return tomli_w.dumps(self.to_dict())
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Task:
+        """Build a task from the case-file form; unknown keys are errors with a suggestion."""
+        _check_keys("", data, _SCHEMA)
+        sub = data.get("subject", {})
+        lift = data.get("lift", {})
+        strength = data.get("strength", {})
+        cost = data.get("cost", {})
+        traj = data.get("trajectory", {})
+        kwargs: dict[str, Any] = {
+            "subject": Subject(**sub),
+            "load": Load(**data.get("load", {})),
+            "penalties": Penalties(**data.get("penalties", {})),
+            "niosh": Niosh(**data.get("niosh", {})),
+            **lift,
+        }
+        if "kind" in strength:
+            kwargs["strength"] = strength["kind"]
+        if "coefficients" in strength:
+            kwargs["strength_coefficients"] = strength["coefficients"]
+        if "objective" in cost:
+            kwargs["objective"] = cost["objective"]
+        if "samples" in cost:
+            kwargs["samples"] = cost["samples"]
+        if "ranges_deg" in data:
+            kwargs["ranges_deg"] = data["ranges_deg"]
+        kwargs.update(traj)
+        return cls(**kwargs)
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> Task:
+        """Read a case file.
+
+        Raises:
+            ValueError: the file is missing, not TOML, or holds an invalid value.
+        """
+        try:
+            with open(path, "rb") as f:
+                data = tomllib.load(f)
+        except FileNotFoundError:
+            raise _fail("case file", os.fspath(path), "an existing TOML file") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"case file {os.fspath(path)!r} is not valid TOML: {e}") from None
+        return cls.from_dict(data)
+
+
+_LIFT_KEYS = ("duration_s", "start_deg", "end_deg", "start_velocity_deg_s", "end_velocity_deg_s",
+              "start_acceleration_deg_s2", "end_acceleration_deg_s2")
+
+#: The case-file schema: table name -> allowed keys (None: free-form checked elsewhere).
+_SCHEMA: dict[str, Any] = {
+    "subject": {f.name: None for f in dataclasses.fields(Subject)},
+    "load": {f.name: None for f in dataclasses.fields(Load)},
+    "lift": dict.fromkeys(_LIFT_KEYS),
+    "strength": {"kind": None, "coefficients": None},
+    "cost": {"objective": None, "samples": None},
+    "penalties": {f.name: None for f in dataclasses.fields(Penalties)},
+    "ranges_deg": dict.fromkeys(JOINTS),
+    "trajectory": {"basis": None, "basis_size": None, "free_end_acceleration": None},
+    "niosh": {f.name: None for f in dataclasses.fields(Niosh)},
+}
+
+
+def _check_keys(prefix: str, data: Any, schema: dict[str, Any]) -> None:
+    if not isinstance(data, dict):
+        raise _fail(prefix.rstrip(".") or "case", data, "a table")
+    for key, value in data.items():
+        if key not in schema:
+            close = difflib.get_close_matches(key, list(schema), n=1)
+            hint = f" (did you mean {prefix}{close[0]!r}?)" if close else ""
+            raise ValueError(
+                f"unknown key {prefix}{key!r}{hint}; accepted: " + ", ".join(schema)
+            )
+        if isinstance(schema[key], dict):
+            _check_keys(f"{prefix}{key}.", value, schema[key])

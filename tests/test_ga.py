@@ -1,0 +1,375 @@
+"""Tests of the genetic-algorithm minimiser ``liftmj.ga``."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from liftmj.ga import GAConfig, GAResult, Generation, decode, encode, minimize
+
+# Named tolerances -----------------------------------------------------------------------------
+SPHERE_F_TOL = 1e-5  # 10-D sphere, 300 generations: best cost must be below this
+SPHERE_X_TOL = 5e-3  # ... and every coordinate within this of the optimum 0
+RASTRIGIN_MARGIN = 2.0  # 5-D Rastrigin: within two unit-basins of the global minimum 0
+POLISH_F_TOL = 1e-10  # sphere after a Powell polish of the GA's best
+
+SPHERE_BOUNDS_10 = np.tile([-5.12, 5.12], (10, 1))
+
+
+def sphere(x: np.ndarray) -> np.ndarray:
+    """Sum of squares, (n, d) -> (n,)."""
+    return np.sum(x**2, axis=1)
+
+
+def shifted_sphere(x: np.ndarray) -> np.ndarray:
+    """Sum of squares about 0.3, (n, d) -> (n,)."""
+    return np.sum((x - 0.3) ** 2, axis=1)
+
+
+def rastrigin(x: np.ndarray) -> np.ndarray:
+    """Rastrigin function, (n, d) -> (n,); global minimum 0 at x = 0."""
+    return 10.0 * x.shape[1] + np.sum(x**2 - 10.0 * np.cos(2.0 * np.pi * x), axis=1)
+
+
+class CountingCost:
+    """Wraps a cost and records the shape of every call."""
+
+    def __init__(self, fn):
+        self.fn = fn
+        self.shapes: list[tuple[int, ...]] = []
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        self.shapes.append(x.shape)
+        return self.fn(x)
+
+
+def rng(seed: int = 0) -> np.random.Generator:
+    return np.random.default_rng(seed)
+
+
+# Convergence ----------------------------------------------------------------------------------
+
+
+def test_sphere_10d_reaches_minimum():
+    cfg = GAConfig.default(generations=300, stall_generations=None)
+    res = minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
+    assert isinstance(res, GAResult)
+    assert res.x.shape == (10,)
+    assert res.f < SPHERE_F_TOL
+    assert np.max(np.abs(res.x)) < SPHERE_X_TOL
+    assert res.f == pytest.approx(sphere(res.x[None, :])[0], rel=0, abs=0)
+
+
+def test_rastrigin_5d_within_margin():
+    cfg = GAConfig.default(population=60, generations=300, stall_generations=None)
+    res = minimize(rastrigin, SPHERE_BOUNDS_10[:5], config=cfg, rng=rng(0))
+    assert res.f <= RASTRIGIN_MARGIN
+    assert res.f < res.history[0].best
+
+
+def test_real_coded_variant_converges():
+    for crossover, mutation in [("blx", "polynomial"), ("sbx", "gaussian"), (None, None)]:
+        cfg = GAConfig.default(encoding="real", crossover=crossover, mutation=mutation)
+        res = minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(1))
+        assert res.f < 0.1 * res.history[0].best
+        assert np.all(res.x >= -5.12) and np.all(res.x <= 5.12)
+
+
+@pytest.mark.parametrize("method", ["nelder-mead", "powell"])
+@pytest.mark.parametrize("encoding", ["binary", "real"])
+def test_polish_does_not_worsen_and_respects_budget(method, encoding):
+    budget = 150
+    base = GAConfig.default(encoding=encoding, generations=30)
+    plain = minimize(sphere, SPHERE_BOUNDS_10, config=base, rng=rng(2))
+    cost = CountingCost(sphere)
+    cfg = base.replace(polish=method, polish_evaluations=budget)
+    res = minimize(cost, SPHERE_BOUNDS_10, config=cfg, rng=rng(2))
+    # The GA part is unchanged by the polish (same seed), the polish only improves it.
+    assert res.history == plain.history
+    assert res.f <= plain.f
+    assert res.f < plain.f  # sphere is easy to improve locally
+    polish_calls = [s for s in cost.shapes[len(res.history) :]]
+    assert all(s == (1, 10) for s in polish_calls)
+    assert len(polish_calls) <= budget
+    assert res.evaluations == plain.evaluations + len(polish_calls)
+    assert np.all(res.x >= -5.12) and np.all(res.x <= 5.12)
+
+
+def test_powell_polish_reaches_tight_tolerance():
+    cfg = GAConfig.default(polish="powell", polish_evaluations=400)
+    res = minimize(shifted_sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
+    assert res.f < POLISH_F_TOL
+
+
+# Encoding -------------------------------------------------------------------------------------
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    d=st.integers(1, 6),
+    n=st.integers(1, 5),
+    bits=st.integers(1, 32),
+    gray=st.booleans(),
+    lo=st.floats(-100, 100),
+    width=st.floats(1e-3, 1e3),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_encode_decode_round_trip(d, n, bits, gray, lo, width, seed):
+    g = np.random.default_rng(seed)
+    bounds = np.column_stack([np.full(d, lo), np.full(d, lo + width)])
+    x = lo + width * g.random((n, d))
+    b = encode(x, bounds, bits, gray)
+    assert b.shape == (n, d * bits) and b.dtype == np.uint8
+    step = width / (2**bits - 1)
+    xr = decode(b, bounds, bits, gray)
+    assert xr.shape == (n, d)
+    assert np.all(np.abs(xr - x) <= 0.5 * step * (1 + 1e-6) + 1e-9 * (abs(lo) + width))
+    # And the other way round: every chromosome survives decode -> encode.
+    chrom = g.integers(0, 2, size=(n, d * bits), dtype=np.uint8)
+    np.testing.assert_array_equal(
+        encode(decode(chrom, bounds, bits, gray), bounds, bits, gray), chrom
+    )
+
+
+def test_gray_code_adjacent_levels_differ_by_one_bit():
+    bounds = np.array([[0.0, 15.0]])
+    levels = np.arange(16, dtype=float)[:, None]
+    g = encode(levels, bounds, 4, gray=True)
+    assert np.all(np.sum(g[1:] != g[:-1], axis=1) == 1)
+    plain = encode(levels, bounds, 4, gray=False)
+    np.testing.assert_array_equal(plain[5], [0, 1, 0, 1])
+    np.testing.assert_array_equal(decode(g, bounds, 4, gray=True), levels)
+
+
+def test_encode_clips_to_bounds_and_decode_hits_bounds():
+    bounds = np.array([[-1.0, 1.0], [0.0, 2.0]])
+    b = encode(np.array([[-5.0, 5.0]]), bounds, 8, gray=True)
+    np.testing.assert_array_equal(decode(b, bounds, 8, gray=True), [[-1.0, 2.0]])
+
+
+def test_decode_rejects_bad_shapes():
+    with pytest.raises(ValueError, match="shape"):
+        decode(np.zeros((2, 7), dtype=np.uint8), np.array([[0.0, 1.0]]), 8, gray=False)
+    with pytest.raises(ValueError, match="bits"):
+        encode(np.zeros((1, 1)), np.array([[0.0, 1.0]]), 0, gray=False)
+
+
+# GA mechanics ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        GAConfig.default(generations=40),
+        GAConfig.default(generations=40, selection="roulette", scaling="linear"),
+        GAConfig.default(generations=40, selection="roulette", scaling="rank"),
+        GAConfig.default(generations=40, selection="roulette", scaling="none"),
+        GAConfig.default(generations=40, crossover="single_point", gray=False, elite=1),
+        GAConfig.default(generations=40, encoding="real", crossover="sbx"),
+    ],
+)
+def test_elitism_keeps_best_non_increasing(cfg):
+    res = minimize(rastrigin, SPHERE_BOUNDS_10, config=cfg, rng=rng(3))
+    best = np.array([h.best for h in res.history])
+    assert np.all(np.diff(best) <= 0.0)
+    assert res.f == best[-1]
+    for h in res.history:
+        assert h.best <= h.mean <= h.worst
+
+
+def test_same_seed_identical_different_seed_different():
+    for cfg in (
+        GAConfig.default(generations=30),
+        GAConfig.default(encoding="real", generations=30),
+    ):
+        a = minimize(rastrigin, SPHERE_BOUNDS_10, config=cfg, rng=rng(7))
+        b = minimize(rastrigin, SPHERE_BOUNDS_10, config=cfg, rng=rng(7))
+        c = minimize(rastrigin, SPHERE_BOUNDS_10, config=cfg, rng=rng(8))
+        assert a.history == b.history
+        assert a.x.tobytes() == b.x.tobytes() and a.f == b.f
+        assert a.history != c.history
+        assert a.x.tobytes() != c.x.tobytes()
+
+
+def test_paper_preset_runs_and_matches_paper_numbers():
+    cfg = GAConfig.paper()
+    assert (cfg.bits_per_gene, cfg.crossover_prob, cfg.mutation_prob) == (30, 0.001, 0.002)
+    res = minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
+    assert res.stop_reason == "generations"
+    assert res.generations == cfg.generations
+    assert len(res.history) == cfg.generations + 1
+    assert np.isfinite(res.f) and res.f <= res.history[0].best
+    # Premature convergence: the tuned default does much better on the same budget.
+    tuned = minimize(sphere, SPHERE_BOUNDS_10, config=GAConfig.default(), rng=rng(0))
+    assert tuned.f < res.f
+
+
+def test_cost_called_once_per_generation_with_whole_population():
+    cfg = GAConfig.default(population=31, elite=3, generations=12, stall_generations=None)
+    cost = CountingCost(sphere)
+    res = minimize(cost, SPHERE_BOUNDS_10[:7], config=cfg, rng=rng(0))
+    assert len(cost.shapes) == cfg.generations + 1 == len(res.history)
+    assert cost.shapes[0] == (31, 7)
+    assert all(s == (31 - 3, 7) for s in cost.shapes[1:])
+    assert res.evaluations == sum(s[0] for s in cost.shapes) == res.history[-1].evaluations
+    assert [h.evaluations for h in res.history] == list(np.cumsum([s[0] for s in cost.shapes]))
+
+
+def test_stop_on_target():
+    cfg = GAConfig.default(generations=500, target=1e-2)
+    res = minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
+    assert res.stop_reason == "target"
+    assert res.f <= 1e-2
+    assert res.history[-2].best > 1e-2  # stopped at the first generation reaching it
+    assert res.generations < 500
+
+
+def test_stop_on_stall():
+    cfg = GAConfig.default(generations=500, stall_generations=7)
+    res = minimize(lambda x: np.ones(x.shape[0]), SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
+    assert res.stop_reason == "stalled"
+    assert res.generations == 7 and len(res.history) == 8
+    # A steadily improving run does not stall.
+    cfg = GAConfig.default(generations=60, stall_generations=30)
+    assert minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(0)).stop_reason == ("generations")
+
+
+def test_stop_on_generation_budget_and_zero_generations():
+    res = minimize(sphere, SPHERE_BOUNDS_10, config=GAConfig.default(generations=5), rng=rng(0))
+    assert (res.stop_reason, res.generations, len(res.history)) == ("generations", 5, 6)
+    res = minimize(sphere, SPHERE_BOUNDS_10, config=GAConfig.default(generations=0), rng=rng(0))
+    assert (res.generations, len(res.history), res.evaluations) == (0, 1, 40)
+
+
+def test_nan_and_inf_costs_are_infeasible():
+    def cost(x):
+        f = sphere(x - 1.0)
+        f[x[:, 0] > 1.5] = np.nan  # infeasible region
+        f[x[:, 1] < -4.0] = np.inf
+        f[x[:, 2] < -4.5] = -np.inf  # also treated as +inf
+        return f
+
+    res = minimize(cost, SPHERE_BOUNDS_10, config=GAConfig.default(), rng=rng(0))
+    assert np.isfinite(res.f) and res.f < 0.5
+    assert res.x[0] <= 1.5
+    assert res.history[0].invalid > 0
+    for h in res.history:
+        assert np.isfinite(h.mean) and np.isfinite(h.worst)
+
+
+def test_all_nan_cost_does_not_crash():
+    for cfg in (
+        GAConfig.default(generations=5),
+        GAConfig.paper(generations=5),
+        GAConfig.default(generations=5, polish="nelder-mead"),
+    ):
+        res = minimize(
+            lambda x: np.full(x.shape[0], np.nan), SPHERE_BOUNDS_10, config=cfg, rng=rng(0)
+        )
+        assert res.f == np.inf and res.x.shape == (10,)
+        assert res.history[-1].invalid == cfg.population
+        assert res.history[-1].mean == np.inf
+
+
+def test_any_gene_count_and_initial_seeds():
+    for d in (1, 3, 37):
+        bounds = np.column_stack([-np.ones(d), 2.0 * np.ones(d)])
+        res = minimize(shifted_sphere, bounds, config=GAConfig.default(generations=10), rng=rng(0))
+        assert res.x.shape == (d,)
+    # Seeding the exact optimum: generation 0 already contains it (real encoding, no rounding).
+    bounds = np.tile([-1.0, 2.0], (5, 1))
+    seeds = np.array([[0.3] * 5, [5.0] * 5])  # the second is clipped to the bounds
+    cfg = GAConfig.default(encoding="real", generations=3)
+    res = minimize(shifted_sphere, bounds, config=cfg, rng=rng(0), initial=seeds)
+    assert res.history[0].best == 0.0 and res.f == 0.0
+    # Binary: the seed is quantised onto the grid (within half a step per gene).
+    cfg = GAConfig.default(generations=0, bits_per_gene=10)
+    res = minimize(shifted_sphere, bounds, config=cfg, rng=rng(0), initial=seeds[:1])
+    step = 3.0 / (2**10 - 1)
+    assert np.all(np.abs(res.x - 0.3) <= 0.5 * step + 1e-12)
+    with pytest.raises(ValueError, match="initial"):
+        minimize(sphere, bounds, config=cfg, rng=rng(0), initial=np.zeros((41, 5)))
+
+
+def test_progress_callback_called_every_generation():
+    seen: list[tuple[int, float]] = []
+    res = minimize(
+        sphere,
+        SPHERE_BOUNDS_10,
+        config=GAConfig.default(generations=9),
+        rng=rng(0),
+        progress=lambda i, f: seen.append((i, f)),
+    )
+    assert seen == [(h.index, h.best) for h in res.history]
+    assert isinstance(res.history[0], Generation)
+
+
+def test_odd_population_without_elitism():
+    cfg = GAConfig.default(population=7, elite=0, generations=5)
+    cost = CountingCost(sphere)
+    minimize(cost, SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
+    assert set(cost.shapes) == {(7, 10)}
+
+
+def test_bad_cost_output_and_bounds_raise():
+    with pytest.raises(ValueError, match="cost must return"):
+        minimize(lambda x: np.zeros(3), SPHERE_BOUNDS_10, rng=rng(0))
+    with pytest.raises(ValueError, match="bounds"):
+        minimize(sphere, np.array([[1.0, 0.0]]), rng=rng(0))
+
+
+# Configuration --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("population", 1),
+        ("population", 10.5),
+        ("generations", -1),
+        ("encoding", "ternary"),
+        ("bits_per_gene", 0),
+        ("bits_per_gene", 33),
+        ("gray", "yes"),
+        ("selection", "lottery"),
+        ("tournament_size", 0),
+        ("scaling", "sigma"),
+        ("scaling_pressure", 1.0),
+        ("crossover", "sbx"),  # a real-coded operator with binary encoding
+        ("crossover_prob", 1.5),
+        ("crossover_eta", -1.0),
+        ("blx_alpha", -0.1),
+        ("mutation", "gaussian"),
+        ("mutation_prob", -0.1),
+        ("mutation_eta", float("nan")),
+        ("mutation_sigma", 0.0),
+        ("elite", 40),
+        ("stall_generations", 0),
+        ("stall_rtol", -1e-3),
+        ("stall_atol", float("inf")),
+        ("target", float("nan")),
+        ("polish", "bfgs"),
+        ("polish_evaluations", 0),
+    ],
+)
+def test_invalid_config_raises_naming_field(field, value):
+    with pytest.raises(ValueError, match=rf"GAConfig\.{field}=") as info:
+        GAConfig.default(**{field: value})
+    assert "\n" not in str(info.value)
+    assert "accepted" in str(info.value)
+
+
+def test_config_is_frozen_and_replace_validates():
+    cfg = GAConfig.default()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.population = 3  # type: ignore[misc]
+    assert cfg.replace(population=60).population == 60
+    with pytest.raises(ValueError, match="scaling_pressure"):
+        cfg.replace(scaling="rank", scaling_pressure=3.0)
+    real = cfg.replace(encoding="real")
+    assert (real.crossover_operator, real.mutation_operator) == ("blx", "polynomial")
+    assert (cfg.crossover_operator, cfg.mutation_operator) == ("uniform", "bitflip")
