@@ -168,3 +168,26 @@ def joint_reactions(
         # does not depend on the reference point.
         out[i] = data.cfrc_int[bodies][:, [3, 5]]
     return out
+
+
+def energies(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    """Kinetic and potential energy of body and load.
+
+    Args:
+        model: The fixed-foot model (five hinges).
+        qpos, qvel: (k, 5) states in MuJoCo coordinates.
+
+    Returns:
+        (k, 2) [kinetic, potential] in J; potential is m g z relative to the floor.
+    """
+    data = mujoco.MjData(model)
+    out = np.empty((len(qpos), 2))
+    for i in range(len(qpos)):
+        data.qpos[:], data.qvel[:] = qpos[i], qvel[i]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_energyPos(model, data)
+        mujoco.mj_crb(model, data)  # mj_energyVel needs the mass matrix
+        mujoco.mj_energyVel(model, data)
+        out[i] = data.energy[1], data.energy[0]
+    return out

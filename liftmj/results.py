@@ -1,0 +1,183 @@
+"""The result files: a documented contract, also for other tools.
+
+`write(result, out_dir)` writes
+
+- `results.json`: liftmj version, the task, J with its terms and violations, the
+  optimiser's settings and counts, per-joint peaks, safety and work, and energy;
+- `timeseries.csv`: the optimum on the report grid, columns `TIMESERIES_COLUMNS`
+  (world frame: x forward, z up, origin on the floor below the ankle; positive moments act
+  to increase the paper's angle);
+- `trajectory.npz`: `time`, `qpos`, `qvel`, `qacc`, `qfrc_inverse` in the MuJoCo
+  coordinates of `model.xml`, `joint_names`, `genes`, `coefficients` (the polynomial
+  coefficients a_ij of θ_i(t) = Σ_j a_ij t^j, rad, t in s);
+- `model.xml`: the scaled model; `mj_inverse` on the npz states reproduces `qfrc_inverse`.
+
+`read(out_dir)` loads a folder back into a `Result`, re-evaluating the saved genes.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+import liftmj
+from liftmj import ga
+from liftmj import model as lmodel
+from liftmj.cost import Evaluation, Problem
+from liftmj.dynamics import energies
+from liftmj.solve import Result, report_problem
+from liftmj.task import JOINTS, Task
+
+_JOINT_COLUMNS = ("angle_deg", "velocity_deg_s", "acceleration_deg_s2", "moment_Nm",
+                  "strength_Nm", "mur", "power_W")
+TIMESERIES_COLUMNS: tuple[str, ...] = (
+    ("time_s",)
+    + tuple(f"{j}_{c}" for j in JOINTS for c in _JOINT_COLUMNS)
+    + ("load_x_m", "load_z_m", "com_x_m", "com_z_m", "cop_x_m")
+)
+
+
+def trapezoid(y: np.ndarray, t: np.ndarray) -> float:
+    """∫ y dt by the trapezoidal rule (the rule the cost and the report use)."""
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def joint_summary(ev: Evaluation) -> dict[str, dict[str, Any]]:
+    """Per joint: peak |moment|, peak MUR, `safe` (|M| < S throughout), work (J)."""
+    out = {}
+    for i, joint in enumerate(JOINTS):
+        power = ev.power[:, i]
+        positive = trapezoid(np.maximum(power, 0.0), ev.time_s)
+        negative = trapezoid(np.minimum(power, 0.0), ev.time_s)
+        out[joint] = {
+            "peak_moment_Nm": float(np.max(np.abs(ev.moment[:, i]))),
+            "peak_mur": float(np.max(ev.mur[:, i])),
+            "safe": bool(np.all(np.abs(ev.moment[:, i]) < ev.strength[:, i])),
+            "strength_at_edge_fraction": float(np.mean(ev.strength_edge[:, i])),
+            "positive_work_J": positive,
+            "negative_work_J": negative,
+            "net_work_J": positive + negative,
+        }
+    return out
+
+
+def energy_summary(model: mujoco.MjModel, ev: Evaluation) -> dict[str, float]:
+    """Change of kinetic, potential and total energy, and the summed joint work (J)."""
+    e = energies(model, lmodel.paper_to_qpos(ev.angle), ev.velocity)
+    d_kin, d_pot = e[-1] - e[0]
+    work = sum(trapezoid(ev.power[:, i], ev.time_s) for i in range(len(JOINTS)))
+    return {
+        "kinetic_change_J": float(d_kin),
+        "potential_change_J": float(d_pot),
+        "total_change_J": float(d_kin + d_pot),
+        "joint_work_J": float(work),
+    }
+
+
+def _json_ready(value: Any) -> Any:
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    return value
+
+
+def summary(result: Result, model: mujoco.MjModel) -> dict[str, Any]:
+    """The content of results.json (without sections added by later stages)."""
+    ev = result.report
+    return _json_ready({
+        "liftmj_version": liftmj.__version__,
+        "task": result.task.to_dict(),
+        "J": result.J,
+        "terms": result.terms,
+        "violations": result.violations,
+        "optimizer": {
+            "settings": dataclasses.asdict(result.config),
+            "seed": result.seed,
+            "generations": len(result.history) - 1,
+            "stop_reason": result.stop_reason,
+            "evaluations": result.evaluations,
+            "dynamics_samples": result.dynamics_samples,
+            "wall_s": result.wall_s,
+            "history": [dataclasses.asdict(g) for g in result.history],
+        },
+        "samples": {"cost": result.task.samples, "report": len(ev.time_s) - 1},
+        "joints": joint_summary(ev),
+        "energy": energy_summary(model, ev),
+    })
+
+
+def timeseries(ev: Evaluation) -> np.ndarray:
+    """The timeseries.csv table, (k+1, len(TIMESERIES_COLUMNS))."""
+    cols = [ev.time_s]
+    per_joint = (np.degrees(ev.angle), np.degrees(ev.velocity), np.degrees(ev.acceleration),
+                 ev.moment, ev.strength, ev.mur, ev.power)
+    for i in range(len(JOINTS)):
+        cols.extend(a[:, i] for a in per_joint)
+    k = ev.kinetics
+    cols.extend([k.load[:, 0], k.load[:, 1], k.com[:, 0], k.com[:, 1], k.cop_x])
+    return np.column_stack(cols)
+
+
+def write_csv(path: Path, columns: tuple[str, ...], table: np.ndarray) -> None:
+    """Write a numeric table with a header row (full float precision)."""
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        w.writerows([repr(float(x)) for x in row] for row in table)
+
+
+def write(result: Result, out_dir: str | os.PathLike[str]) -> None:
+    """Write results.json, timeseries.csv, trajectory.npz and model.xml to out_dir."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    lmodel.save_xml(result.task, out / "model.xml")
+    model = mujoco.MjModel.from_xml_path(str(out / "model.xml"))
+    ev = result.report
+    qpos = lmodel.paper_to_qpos(ev.angle)
+    planner = report_problem(result.task).planner
+    np.savez(
+        out / "trajectory.npz",
+        time=ev.time_s, qpos=qpos, qvel=ev.velocity, qacc=ev.acceleration,
+        qfrc_inverse=ev.moment, joint_names=np.array(JOINTS), genes=result.genes,
+        coefficients=planner.coefficients(result.genes),
+    )
+    write_csv(out / "timeseries.csv", TIMESERIES_COLUMNS, timeseries(ev))
+    (out / "results.json").write_text(json.dumps(summary(result, model), indent=2) + "\n",
+                                      encoding="utf-8")
+
+
+def read(out_dir: str | os.PathLike[str]) -> Result:
+    """Load a result folder back (the optimum is re-evaluated from the saved genes)."""
+    out = Path(out_dir)
+    try:
+        data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+        genes = np.load(out / "trajectory.npz")["genes"]
+    except FileNotFoundError as e:
+        raise ValueError(
+            f"result folder {os.fspath(out)!r} is incomplete: {Path(e.filename).name} is "
+            "missing; run `liftmj lift --out DIR` to write one"
+        ) from None
+    task = Task.from_dict(data["task"])
+    opt = data["optimizer"]
+    history = tuple(
+        ga.Generation(**{k: (np.inf if v is None else v) for k, v in g.items()})
+        for g in opt["history"]
+    )
+    cost = Problem(task).evaluate(genes)
+    return Result(
+        task=task, genes=genes, J=cost.J, terms=cost.terms, violations=cost.violations,
+        history=history, evaluations=opt["evaluations"],
+        dynamics_samples=opt["dynamics_samples"], wall_s=opt["wall_s"], seed=opt["seed"],
+        config=ga.GAConfig(**opt["settings"]), stop_reason=opt["stop_reason"],
+        report=report_problem(task).evaluate(genes),
+    )

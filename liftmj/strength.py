@@ -1,0 +1,515 @@
+"""Joint strength S(θ, θ̇) of the planar 5-link lifter, both sides together.
+
+The paper's Eq. 2 form, per joint and per moment direction d (+1: the moment increases the
+paper angle θ; −1: it decreases it)::
+
+    S_d = scale * (b0 + b1 θ + b2 ω + b3 θ² + b4 ω² + b5 θ ω),   ω = d·θ̇ (concentric +)
+
+with coefficients fitted by ``scripts/fit_strength.py`` to published surfaces (Anderson et al.
+2007 for hip/knee/ankle, normalised by body weight × stature; isometric tables × a Hill-type
+velocity factor for shoulder/elbow, absolute N·m) and stored in
+``liftmj/data/strength_coefficients.toml``. The published strengths are one side; the model's
+joints are both sides, so S is multiplied by the file's ``sides_factor`` (2).
+
+No extrapolation: θ and ω are clamped to the fitted rectangle, and S is floored at
+``floor_fraction`` (5 %) of that joint-direction's isometric peak. :meth:`JointStrength.edge_mask`
+tells where either happened.
+
+Conventions (paper angles, REFERENCE §1): positive moment = ankle plantarflexor, knee extensor,
+hip extensor, shoulder flexor, elbow extensor.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+__all__ = [
+    "DEFAULT_COEFFICIENTS",
+    "DIRECTIONS",
+    "GENDERS",
+    "JOINTS",
+    "KINDS",
+    "DirectionFit",
+    "JointStrength",
+    "StrengthCoefficients",
+    "age_factor",
+    "load_coefficients",
+]
+
+JOINTS: tuple[str, ...] = ("ankle", "knee", "hip", "shoulder", "elbow")
+DIRECTIONS: tuple[str, ...] = ("positive", "negative")
+GENDERS: tuple[str, ...] = ("male", "female")
+KINDS: tuple[str, ...] = ("dynamic", "static")
+SCALES: tuple[str, ...] = ("mgh", "absolute")
+DEFAULT_COEFFICIENTS: Path = Path(__file__).resolve().parent / "data" / "strength_coefficients.toml"
+_DIRECTION_SIGN = {"positive": 1, "negative": -1}
+
+
+@dataclass(frozen=True)
+class DirectionFit:
+    """Fitted Eq. 2 surface of one joint, one moment direction, one gender (one side).
+
+    Attributes:
+        muscle: Muscle group name in the source ("ext", "flex", "plantarflex", ...).
+        direction_sign: +1 if the group's moment increases the paper angle, −1 otherwise.
+        scale: "mgh" (multiply by body weight N × stature m) or "absolute" (N·m).
+        beta: (b0..b5) of ``b0 + b1 θ + b2 ω + b3 θ² + b4 ω² + b5 θω``, θ rad, ω rad/s.
+        theta_range: Fitted paper-angle range (rad), (lo, hi).
+        omega_range: Fitted concentric-velocity range (rad/s), (lo, hi), contains 0.
+        peak: Isometric peak of the source surface in the fit range (fit units).
+        floor: Lowest value S may take (fit units), > 0.
+        max_err: Max fit error over the fit grid (fit units).
+        rms_err: RMS fit error over the fit grid (fit units).
+        source: Where the surface came from.
+    """
+
+    muscle: str
+    direction_sign: int
+    scale: str
+    beta: tuple[float, ...]
+    theta_range: tuple[float, float]
+    omega_range: tuple[float, float]
+    peak: float
+    floor: float
+    max_err: float
+    rms_err: float
+    source: str
+
+
+@dataclass(frozen=True, eq=False)
+class StrengthCoefficients:
+    """A validated strength-coefficients file.
+
+    Attributes:
+        path: File it was read from.
+        g: Gravity (m/s²) used in the m g h normalisation.
+        sides_factor: Factor from one-side strength to the model's both-sides joint (2).
+        floor_fraction: Floor of S as a fraction of the isometric peak.
+        age_knots: Ages (years) of the piecewise-linear age factor.
+        age_values: Age factor at ``age_knots``.
+        age_valid: Accepted age range (years), (lo, hi).
+        fits: ``fits[gender][joint][direction]`` -> :class:`DirectionFit`.
+    """
+
+    path: str
+    g: float
+    sides_factor: float
+    floor_fraction: float
+    age_knots: tuple[float, ...]
+    age_values: tuple[float, ...]
+    age_valid: tuple[float, float]
+    fits: Mapping[str, Mapping[str, Mapping[str, DirectionFit]]] = field(repr=False)
+
+
+# ----------------------------------------------------------------------------------------
+# loading and validation
+# ----------------------------------------------------------------------------------------
+def _bad(path: str, where: str, problem: str) -> ValueError:
+    return ValueError(
+        f"strength coefficients file {path!r}: {where} {problem}; regenerate it with "
+        "`python scripts/fit_strength.py` or copy the layout of "
+        f"{DEFAULT_COEFFICIENTS.name}"
+    )
+
+
+def _number(path: str, table: Mapping, key: str, where: str) -> float:
+    value = table.get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _bad(path, f"{where}.{key}", f"must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _numbers(path: str, table: Mapping, key: str, where: str, n: int | None) -> tuple[float, ...]:
+    value = table.get(key)
+    if not isinstance(value, list) or (n is not None and len(value) != n) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        for v in value
+    ):
+        size = f"{n} " if n is not None else ""
+        raise _bad(path, f"{where}.{key}", f"must be a list of {size}finite numbers, got {value!r}")
+    return tuple(float(v) for v in value)
+
+
+def _table(path: str, parent: Mapping, key: str, where: str) -> Mapping:
+    value = parent.get(key)
+    if not isinstance(value, Mapping):
+        raise _bad(path, f"{where}.{key}".lstrip("."), "is missing (must be a table)")
+    return value
+
+
+def _parse_fit(path: str, raw: Mapping, where: str, direction: str) -> DirectionFit:
+    beta = _numbers(path, raw, "beta", where, 6)
+    th = _numbers(path, raw, "theta_range_rad", where, 2)
+    om = _numbers(path, raw, "omega_range_rad_s", where, 2)
+    if not th[0] < th[1]:
+        raise _bad(path, f"{where}.theta_range_rad", f"must be increasing, got {list(th)}")
+    if not om[0] <= 0.0 <= om[1]:
+        raise _bad(path, f"{where}.omega_range_rad_s", f"must contain 0, got {list(om)}")
+    peak = _number(path, raw, "peak", where)
+    floor = _number(path, raw, "floor", where)
+    if not 0.0 < floor <= peak:
+        raise _bad(path, f"{where}.floor/peak", f"need 0 < floor <= peak, got {floor}, {peak}")
+    sign = raw.get("direction_sign")
+    if sign != _DIRECTION_SIGN[direction]:
+        raise _bad(path, f"{where}.direction_sign",
+                   f"must be {_DIRECTION_SIGN[direction]} for {direction!r}, got {sign!r}")
+    scale = raw.get("scale")
+    if scale not in SCALES:
+        raise _bad(path, f"{where}.scale", f"must be one of {SCALES}, got {scale!r}")
+    return DirectionFit(
+        muscle=str(raw.get("muscle", direction)),
+        direction_sign=int(sign),
+        scale=str(scale),
+        beta=beta,
+        theta_range=(th[0], th[1]),
+        omega_range=(om[0], om[1]),
+        peak=peak,
+        floor=floor,
+        max_err=_number(path, raw, "max_err", where),
+        rms_err=_number(path, raw, "rms_err", where),
+        source=str(raw.get("source", "")),
+    )
+
+
+def _parse(path: str, doc: Mapping) -> StrengthCoefficients:
+    meta = _table(path, doc, "meta", "")
+    age = _table(path, doc, "age_factor", "")
+    knots = _numbers(path, age, "age_years", "age_factor", None)
+    values = _numbers(path, age, "factor", "age_factor", len(knots))
+    valid = _numbers(path, age, "valid_range_years", "age_factor", 2)
+    if len(knots) < 2 or any(b <= a for a, b in itertools.pairwise(knots)):
+        raise _bad(path, "age_factor.age_years", "must be >= 2 strictly increasing ages")
+    if any(v <= 0 for v in values):
+        raise _bad(path, "age_factor.factor", "must be positive")
+    if not knots[0] <= valid[0] < valid[1] <= knots[-1]:
+        raise _bad(path, "age_factor.valid_range_years", "must lie within age_years")
+    sides = _number(path, meta, "sides_factor", "meta")
+    floor_fraction = _number(path, meta, "floor_fraction", "meta")
+    g = _number(path, meta, "g", "meta")
+    if sides <= 0 or g <= 0 or not 0 < floor_fraction < 1:
+        raise _bad(path, "meta", "needs sides_factor > 0, g > 0 and 0 < floor_fraction < 1")
+    all_fits = _table(path, doc, "fits", "")
+    fits: dict[str, Mapping[str, Mapping[str, DirectionFit]]] = {}
+    for gender in GENDERS:
+        by_gender = _table(path, all_fits, gender, "fits")
+        joints: dict[str, Mapping[str, DirectionFit]] = {}
+        for joint in JOINTS:
+            by_joint = _table(path, by_gender, joint, f"fits.{gender}")
+            dirs = {
+                d: _parse_fit(path, _table(path, by_joint, d, f"fits.{gender}.{joint}"),
+                              f"fits.{gender}.{joint}.{d}", d)
+                for d in DIRECTIONS
+            }
+            joints[joint] = MappingProxyType(dirs)
+        fits[gender] = MappingProxyType(joints)
+    return StrengthCoefficients(
+        path=path, g=g, sides_factor=sides, floor_fraction=floor_fraction,
+        age_knots=knots, age_values=values, age_valid=(valid[0], valid[1]),
+        fits=MappingProxyType(fits),
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _load_cached(path: str, mtime_ns: int, size: int) -> StrengthCoefficients:
+    del mtime_ns, size  # cache keys only: a changed file is re-read
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"coefficients={path!r} is not valid TOML ({exc}); fix the file or "
+                         "pass coefficients=None for the shipped one") from exc
+    return _parse(path, doc)
+
+
+def load_coefficients(path: str | os.PathLike | None = None) -> StrengthCoefficients:
+    """Read and validate a strength-coefficients TOML file.
+
+    Args:
+        path: File of the layout written by ``scripts/fit_strength.py``; None = shipped file.
+
+    Returns:
+        The validated, immutable coefficients.
+
+    Raises:
+        ValueError: The file is missing, not TOML, or lacks a gender/joint/direction/field.
+    """
+    p = DEFAULT_COEFFICIENTS if path is None else Path(os.fspath(path))
+    try:
+        st = p.stat()
+    except OSError as exc:
+        raise ValueError(f"coefficients={str(p)!r} cannot be read ({exc.strerror}); pass an "
+                         "existing strength-coefficients TOML file or None for the shipped "
+                         "one") from exc
+    return _load_cached(str(p.resolve()), st.st_mtime_ns, st.st_size)
+
+
+# ----------------------------------------------------------------------------------------
+# subject factors
+# ----------------------------------------------------------------------------------------
+def age_factor(age_years: float, coefficients: str | os.PathLike | None = None) -> float:
+    """Strength multiplier for age (paper §4.1), piecewise-linear between the file's knots.
+
+    Shipped knots: 1.0 from 16 to 30 y (peak), 0.95 at 40, 0.80 at 65 (paper), 0.53 at 90
+    (Hurley 1995, 13.5 %/decade of the 65-year value).
+
+    Args:
+        age_years: Age in years, within the file's valid range (16–90 shipped).
+        coefficients: Coefficients file; None = shipped file.
+
+    Returns:
+        Dimensionless factor (1.0 at peak).
+
+    Raises:
+        ValueError: Age not a finite number inside the valid range.
+    """
+    coef = load_coefficients(coefficients)
+    lo, hi = coef.age_valid
+    if (isinstance(age_years, bool) or not isinstance(age_years, (int, float, np.number))
+            or not math.isfinite(age_years) or not lo <= age_years <= hi):
+        raise ValueError(f"age_years={age_years!r} is outside the accepted range; pass an age "
+                         f"between {lo:g} and {hi:g} years")
+    return float(np.interp(float(age_years), coef.age_knots, coef.age_values))
+
+
+def _positive(name: str, value: float, unit: str) -> float:
+    if (isinstance(value, bool) or not isinstance(value, (int, float, np.number))
+            or not math.isfinite(value) or value <= 0):
+        raise ValueError(f"{name}={value!r} is not accepted; pass a positive finite number "
+                         f"in {unit}")
+    return float(value)
+
+
+def _choice(name: str, value: str, accepted: tuple[str, ...]) -> str:
+    v = value.strip().lower() if isinstance(value, str) else value
+    if v not in accepted:
+        options = " or ".join(f"{name}={a!r}" for a in accepted)
+        raise ValueError(f"{name}={value!r} is not accepted; use {options}")
+    return v
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+# ----------------------------------------------------------------------------------------
+# the strength model
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class JointStrength:
+    """Strength of the five joints for one subject (both sides).
+
+    Build it with :meth:`for_subject`. Parameter arrays have shape (2, 5): index 0 is the
+    positive-moment direction (d = +1), index 1 the negative (d = −1); columns follow
+    :data:`JOINTS`. All strengths are in N·m for the whole (two-sided) joint, with the
+    subject's size (hip/knee/ankle), age and gender factors applied.
+
+    Attributes:
+        mass_kg: Body mass (kg).
+        stature_m: Stature (m).
+        age_years: Age (years).
+        gender: "male" or "female".
+        kind: "dynamic" (S depends on θ̇) or "static" (S at θ̇ = 0).
+        age_multiplier: Age factor applied (dimensionless).
+        beta: (2, 5, 6) Eq. 2 coefficients in (θ rad, ω rad/s) -> N·m, both sides.
+        theta_lo, theta_hi: (2, 5) clamp range of θ (rad).
+        omega_lo, omega_hi: (2, 5) clamp range of ω = d·θ̇ (rad/s).
+        floor: (2, 5) lowest S (N·m) > 0.
+        peak: (2, 5) isometric peak of the source surface (N·m, both sides).
+        max_fit_error: (2, 5) max fit error of the polynomial vs its source (N·m, both sides).
+        coefficients_path: File the coefficients came from.
+    """
+
+    mass_kg: float
+    stature_m: float
+    age_years: float
+    gender: str
+    kind: str
+    age_multiplier: float
+    beta: np.ndarray = field(repr=False)
+    theta_lo: np.ndarray = field(repr=False)
+    theta_hi: np.ndarray = field(repr=False)
+    omega_lo: np.ndarray = field(repr=False)
+    omega_hi: np.ndarray = field(repr=False)
+    floor: np.ndarray = field(repr=False)
+    peak: np.ndarray = field(repr=False)
+    max_fit_error: np.ndarray = field(repr=False)
+    coefficients_path: str = ""
+
+    @classmethod
+    def for_subject(
+        cls,
+        *,
+        mass_kg: float,
+        stature_m: float,
+        age_years: float,
+        gender: str,
+        kind: str = "dynamic",
+        coefficients: str | os.PathLike | None = None,
+    ) -> JointStrength:
+        """Strength model of one subject.
+
+        Args:
+            mass_kg: Body mass (kg), > 0.
+            stature_m: Stature (m), > 0.
+            age_years: Age (years), within the file's valid range (16–90 shipped).
+            gender: "male" or "female".
+            kind: "dynamic" or "static" (static = dynamic surface at θ̇ = 0).
+            coefficients: Coefficients TOML file; None = the shipped fit.
+
+        Returns:
+            The subject's :class:`JointStrength`.
+
+        Raises:
+            ValueError: An argument is invalid or the coefficients file is malformed; the
+                message names the field, the value and what is accepted.
+        """
+        mass = _positive("mass_kg", mass_kg, "kg")
+        stature = _positive("stature_m", stature_m, "m")
+        gender = _choice("gender", gender, GENDERS)
+        kind = _choice("kind", kind, KINDS)
+        coef = load_coefficients(coefficients)
+        fage = age_factor(age_years, coef.path)
+        mgh = mass * coef.g * stature
+        shape = (len(DIRECTIONS), len(JOINTS))
+        beta = np.empty((*shape, 6))
+        arrays = {k: np.empty(shape) for k in
+                  ("theta_lo", "theta_hi", "omega_lo", "omega_hi", "floor", "peak", "err")}
+        for i, direction in enumerate(DIRECTIONS):
+            for j, joint in enumerate(JOINTS):
+                fit = coef.fits[gender][joint][direction]
+                factor = coef.sides_factor * fage * (mgh if fit.scale == "mgh" else 1.0)
+                beta[i, j] = np.asarray(fit.beta) * factor
+                arrays["theta_lo"][i, j], arrays["theta_hi"][i, j] = fit.theta_range
+                arrays["omega_lo"][i, j], arrays["omega_hi"][i, j] = fit.omega_range
+                arrays["floor"][i, j] = fit.floor * factor
+                arrays["peak"][i, j] = fit.peak * factor
+                arrays["err"][i, j] = fit.max_err * factor
+        return cls(
+            mass_kg=mass, stature_m=stature, age_years=float(age_years), gender=gender,
+            kind=kind, age_multiplier=fage, beta=_frozen(beta),
+            theta_lo=_frozen(arrays["theta_lo"]), theta_hi=_frozen(arrays["theta_hi"]),
+            omega_lo=_frozen(arrays["omega_lo"]), omega_hi=_frozen(arrays["omega_hi"]),
+            floor=_frozen(arrays["floor"]), peak=_frozen(arrays["peak"]),
+            max_fit_error=_frozen(arrays["err"]), coefficients_path=coef.path,
+        )
+
+    # ------------------------------------------------------------------------------------
+    # Evaluation works on joint-major (5, N) copies of the inputs: numpy is much faster on
+    # long contiguous rows with a per-row parameter than on a length-5 last axis.
+    def _direction(self, d: int, theta_t: np.ndarray, theta_dot_t: np.ndarray,
+                   want_edge: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """S (5, N) N·m of direction index d (0: positive, 1: negative) and its edge mask."""
+        def col(a: np.ndarray) -> np.ndarray:
+            return a[d][:, None]
+
+        th = np.clip(theta_t, col(self.theta_lo), col(self.theta_hi))
+        if self.kind == "static":
+            om_raw = np.zeros_like(th)
+        else:
+            om_raw = theta_dot_t if d == 0 else np.negative(theta_dot_t)
+        om = np.clip(om_raw, col(self.omega_lo), col(self.omega_hi))
+        b = [col(self.beta[..., k]) for k in range(6)]
+        acc = np.multiply(th, b[3])
+        acc += b[1]
+        tmp = np.multiply(om, b[5])
+        acc += tmp
+        acc *= th
+        np.multiply(om, b[4], out=tmp)
+        tmp += b[2]
+        tmp *= om
+        acc += tmp
+        acc += b[0]
+        floor = col(self.floor)
+        edge = ((th != theta_t) | (om != om_raw) | (acc < floor)) if want_edge else None
+        np.maximum(acc, floor, out=acc)
+        return acc, edge
+
+    def _joint_major(self, *arrays: np.ndarray) -> tuple[tuple[int, ...], list[np.ndarray]]:
+        """Broadcast (..., 5) inputs; return their shape and (5, N) contiguous copies."""
+        out = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
+        shape = out[0].shape
+        if len(shape) == 0 or shape[-1] != len(JOINTS):
+            raise ValueError(
+                f"theta/theta_dot/moment broadcast to shape {shape}; the last axis must hold "
+                f"the {len(JOINTS)} joints {JOINTS}, e.g. shape (n, 5)")
+        return shape, [np.ascontiguousarray(a.reshape(-1, len(JOINTS)).T) for a in out]
+
+    @staticmethod
+    def _back(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        return a.T.reshape(shape)
+
+    def __call__(self, theta: np.ndarray, theta_dot: np.ndarray,
+                 moment: np.ndarray) -> np.ndarray:
+        """Strength in the direction of the moment.
+
+        Args:
+            theta: (..., 5) paper joint angles (rad).
+            theta_dot: (..., 5) paper joint angular velocities (rad/s); ignored if static.
+            moment: (..., 5) joint moments (N·m); moment >= 0 uses the positive direction
+                (ankle plantarflexors, knee/hip/elbow extensors, shoulder flexors).
+
+        Returns:
+            (..., 5) strength S > 0 (N·m, both sides), clamped and floored (see edge_mask).
+        """
+        shape, (th, td, mo) = self._joint_major(theta, theta_dot, moment)
+        s_pos, _ = self._direction(0, th, td, want_edge=False)
+        s_neg, _ = self._direction(1, th, td, want_edge=False)
+        np.copyto(s_pos, s_neg, where=mo < 0)
+        return self._back(s_pos, shape)
+
+    def edge_mask(self, theta: np.ndarray, theta_dot: np.ndarray,
+                  moment: np.ndarray) -> np.ndarray:
+        """Where S rests on an edge value rather than on the fitted surface.
+
+        Args:
+            theta: (..., 5) paper joint angles (rad).
+            theta_dot: (..., 5) paper joint angular velocities (rad/s).
+            moment: (..., 5) joint moments (N·m), selecting the direction as in __call__.
+
+        Returns:
+            (..., 5) bool: True where θ or ω was clamped to the fit range or S was floored.
+        """
+        shape, (th, td, mo) = self._joint_major(theta, theta_dot, moment)
+        _, e_pos = self._direction(0, th, td, want_edge=True)
+        _, e_neg = self._direction(1, th, td, want_edge=True)
+        assert e_pos is not None and e_neg is not None
+        np.copyto(e_pos, e_neg, where=mo < 0)
+        return self._back(e_pos, shape)
+
+    def both_directions(self, theta: np.ndarray,
+                        theta_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Strength of both muscle groups.
+
+        Args:
+            theta: (..., 5) paper joint angles (rad).
+            theta_dot: (..., 5) paper joint angular velocities (rad/s).
+
+        Returns:
+            (S_pos, S_neg), each (..., 5) N·m > 0: the capacity for a positive moment and the
+            magnitude of the capacity for a negative moment.
+        """
+        shape, (th, td) = self._joint_major(theta, theta_dot)
+        s_pos, _ = self._direction(0, th, td, want_edge=False)
+        s_neg, _ = self._direction(1, th, td, want_edge=False)
+        return self._back(s_pos, shape), self._back(s_neg, shape)
+
+    def both_edge_masks(self, theta: np.ndarray,
+                        theta_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Edge masks of both directions, (mask_pos, mask_neg), each (..., 5) bool."""
+        shape, (th, td) = self._joint_major(theta, theta_dot)
+        _, e_pos = self._direction(0, th, td, want_edge=True)
+        _, e_neg = self._direction(1, th, td, want_edge=True)
+        assert e_pos is not None and e_neg is not None
+        return self._back(e_pos, shape), self._back(e_neg, shape)

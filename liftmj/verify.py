@@ -1,0 +1,253 @@
+"""Forward-dynamics verification: replay the optimal lift under torque control.
+
+The planned lift comes from inverse dynamics; these replays run it the other way, in
+MuJoCo's forward dynamics, with the five torque motors (gear 1, named after the joints)
+driven open loop, and compare the simulated joint angles with the plan.
+
+1. Discrete-exact (`discrete`): the plan sampled at the timestep, its velocities and
+   accelerations taken as the semi-implicit Euler integrator's own finite differences, the
+   torques from `mj_inverse` with `invdiscrete` set, then `mj_step` with the Euler
+   integrator. Model, torques and integrator agree exactly, so the replay must reproduce
+   the plan to rounding (1e-8 rad over the lift); anything larger is a modelling bug.
+2. Continuous (`continuous`): classical RK4 at the timestep on MuJoCo's forward dynamics
+   (`mj_forward`), with the continuous-time torques of the plan evaluated at each RK4
+   stage's time. Its error is the integrator's, O(h⁴): it falls 16× when h halves.
+3. Strength-limited (`strength_limited`, optional): the discrete replay with each motor
+   clipped to the subject's strength S(θ, θ̇) at the simulated state. If the lift needs
+   more than the person has, the replay falls behind the plan.
+
+A standing chain driven open loop is unstable: like balancing a broom, a small error early in
+the lift grows over it, so the continuous replay's error is largest at the end.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from liftmj import model as lmodel
+from liftmj.strength import JointStrength
+from liftmj.task import JOINTS
+from liftmj.trajectory import Planner
+
+#: The discrete replay must reproduce the plan to this (rad).
+DISCRETE_TOLERANCE_RAD = 1e-8
+#: Default timestep of the replays (s); rounded so that the lift is a whole number of steps.
+TIMESTEP_S = 0.0025
+
+_OPEN_LOOP_NOTE = (
+    "Open-loop replay of a standing chain is unstable (like balancing a broom): tiny "
+    "integration errors early in the lift grow over it, so errors are largest at the end. "
+    "The discrete replay uses torques matched to the integrator and must reproduce the plan "
+    "to rounding; the continuous replay's error shows the integrator's accuracy."
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Replay:
+    """One forward replay.
+
+    Attributes:
+        name: `discrete`, `continuous` or `strength_limited`.
+        integrator: MuJoCo integrator name (or `RK4 (stage torques)`).
+        timestep_s: Step size, s.
+        time_s: (n+1,) times, s.
+        qpos: (n+1, 5) simulated joint angles (MuJoCo coordinates), rad.
+        planned_qpos: (n+1, 5) the plan at the same times, rad.
+        ctrl: (n, 5) motor torques applied over each step, N·m.
+    """
+
+    name: str
+    integrator: str
+    timestep_s: float
+    time_s: np.ndarray
+    qpos: np.ndarray
+    planned_qpos: np.ndarray
+    ctrl: np.ndarray
+
+    @property
+    def error_rad(self) -> np.ndarray:
+        """(n+1, 5) simulated minus planned angle, rad."""
+        return self.qpos - self.planned_qpos
+
+    def summary(self) -> dict[str, Any]:
+        """The results.json part of this replay."""
+        err = np.abs(self.error_rad)
+        worst = np.unravel_index(np.argmax(err), err.shape)
+        return {
+            "integrator": self.integrator,
+            "timestep_s": self.timestep_s,
+            "max_error_deg": {j: float(np.degrees(err[:, i].max())) for i, j in enumerate(JOINTS)},
+            "max_error_rad": float(err.max()),
+            "worst_joint": JOINTS[worst[1]],
+            "worst_time_s": float(self.time_s[worst[0]]),
+        }
+
+
+def _stepping_model(model: mujoco.MjModel, timestep_s: float, integrator: int) -> mujoco.MjModel:
+    m = mujoco.MjModel(model) if hasattr(mujoco.MjModel, "__copy__") else model
+    m = model.__copy__()
+    m.opt.timestep = timestep_s
+    m.opt.integrator = integrator
+    m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_INVDISCRETE
+    return m
+
+
+def _grid(planner: Planner, timestep_s: float) -> tuple[np.ndarray, float]:
+    steps = max(1, round(planner.duration_s / timestep_s))
+    return np.linspace(0.0, planner.duration_s, steps + 1), planner.duration_s / steps
+
+
+def _actuator_ids(model: mujoco.MjModel) -> np.ndarray:
+    return np.array([model.actuator(j).id for j in JOINTS])
+
+
+def discrete_torques(
+    model: mujoco.MjModel, planner: Planner, genes: np.ndarray, *, timestep_s: float = TIMESTEP_S
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Torques that make semi-implicit Euler reproduce the plan at the step times.
+
+    Returns:
+        time (n+1,), planned qpos (n+1, 5), discrete velocities (n+1, 5) and torques
+        (n, 5), and the timestep actually used.
+    """
+    t, h = _grid(planner, timestep_s)
+    kin = planner.sample(genes, time_s=t)
+    q = lmodel.paper_to_qpos(kin.angle)
+    # Euler: v[n+1] = v[n] + h a[n]; q[n+1] = q[n] + h v[n+1].
+    v = np.empty_like(q)
+    v[0] = kin.velocity[0]
+    v[1:] = np.diff(q, axis=0) / h
+    a = np.diff(v, axis=0) / h
+    m = _stepping_model(model, h, mujoco.mjtIntegrator.mjINT_EULER)
+    data = mujoco.MjData(m)
+    tau = np.empty_like(a)
+    for n in range(len(a)):
+        data.qpos[:], data.qvel[:], data.qacc[:] = q[n], v[n], a[n]
+        mujoco.mj_inverse(m, data)
+        tau[n] = data.qfrc_inverse
+    return t, q, v, tau, h
+
+
+def replay_discrete(
+    model: mujoco.MjModel,
+    planner: Planner,
+    genes: np.ndarray,
+    *,
+    timestep_s: float = TIMESTEP_S,
+    torque_scale: float = 1.0,
+    strength: JointStrength | None = None,
+) -> Replay:
+    """Replay with `mj_step` (Euler) driven by the discrete-exact torques.
+
+    Args:
+        model: The fixed-foot model with the five motors.
+        planner: The task's trajectory map.
+        genes: The lift's genes.
+        timestep_s: Requested step (rounded to divide the duration).
+        torque_scale: Multiply the torques (1; a wrong value makes the check fail).
+        strength: If given, clip each motor to ± the strength at the simulated state.
+    """
+    t, q_plan, v, tau, h = discrete_torques(model, planner, genes, timestep_s=timestep_s)
+    m = _stepping_model(model, h, mujoco.mjtIntegrator.mjINT_EULER)
+    data = mujoco.MjData(m)
+    act = _actuator_ids(m)
+    data.qpos[:], data.qvel[:] = q_plan[0], v[0]
+    qpos = np.empty_like(q_plan)
+    qpos[0] = data.qpos
+    ctrl = np.empty_like(tau)
+    for n in range(len(tau)):
+        u = torque_scale * tau[n]
+        if strength is not None:
+            theta = lmodel.qpos_to_paper(data.qpos)
+            pos, neg = strength.both_directions(theta, data.qvel.copy())
+            u = np.clip(u, -neg, pos)
+        data.ctrl[act] = u
+        ctrl[n] = u
+        mujoco.mj_step(m, data)
+        qpos[n + 1] = data.qpos
+    name = "discrete" if strength is None else "strength_limited"
+    return Replay(name, "Euler", h, t, qpos, q_plan, ctrl)
+
+
+def replay_continuous(
+    model: mujoco.MjModel, planner: Planner, genes: np.ndarray, *, timestep_s: float = TIMESTEP_S
+) -> Replay:
+    """Classical RK4 on `mj_forward` with the plan's continuous torques at each stage."""
+    t, h = _grid(planner, timestep_s)
+    stage_t = np.concatenate([t[:-1], t[:-1] + 0.5 * h, t[1:]])
+    kin = planner.sample(genes, time_s=stage_t)
+    m = model.__copy__()
+    data = mujoco.MjData(m)
+    act = _actuator_ids(m)
+    tau = np.empty_like(kin.angle)
+    q_all = lmodel.paper_to_qpos(kin.angle)
+    for i in range(len(stage_t)):
+        data.qpos[:], data.qvel[:], data.qacc[:] = q_all[i], kin.velocity[i], kin.acceleration[i]
+        mujoco.mj_inverse(m, data)
+        tau[i] = data.qfrc_inverse
+    n = len(t) - 1
+    tau0, tau_mid, tau1 = tau[:n], tau[n:2 * n], tau[2 * n:]
+
+    def accel(q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        data.qpos[:], data.qvel[:] = q, v
+        data.ctrl[act] = u
+        mujoco.mj_forward(m, data)
+        return data.qacc.copy()
+
+    q = q_all[0].copy()
+    v = kin.velocity[0].copy()
+    qpos = np.empty((n + 1, len(JOINTS)))
+    qpos[0] = q
+    for k in range(n):
+        k1q, k1v = v, accel(q, v, tau0[k])
+        k2q, k2v = v + 0.5 * h * k1v, accel(q + 0.5 * h * k1q, v + 0.5 * h * k1v, tau_mid[k])
+        k3q, k3v = v + 0.5 * h * k2v, accel(q + 0.5 * h * k2q, v + 0.5 * h * k2v, tau_mid[k])
+        k4q, k4v = v + h * k3v, accel(q + h * k3q, v + h * k3v, tau1[k])
+        q = q + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        v = v + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        qpos[k + 1] = q
+    plan = lmodel.paper_to_qpos(planner.sample(genes, time_s=t).angle)
+    return Replay("continuous", "RK4 (stage torques)", h, t, qpos, plan, tau0)
+
+
+def verify(
+    model: mujoco.MjModel,
+    planner: Planner,
+    genes: np.ndarray,
+    *,
+    timestep_s: float = TIMESTEP_S,
+    strength: JointStrength | None = None,
+) -> tuple[dict[str, Any], dict[str, Replay]]:
+    """Run the replays and summarise them for results.json.
+
+    Returns:
+        The `verification` section and the replays by name.
+    """
+    replays = {
+        "discrete": replay_discrete(model, planner, genes, timestep_s=timestep_s),
+        "continuous": replay_continuous(model, planner, genes, timestep_s=timestep_s),
+    }
+    if strength is not None:
+        replays["strength_limited"] = replay_discrete(
+            model, planner, genes, timestep_s=timestep_s, strength=strength
+        )
+    section: dict[str, Any] = {name: r.summary() for name, r in replays.items()}
+    discrete_ok = section["discrete"]["max_error_rad"] <= DISCRETE_TOLERANCE_RAD
+    section["discrete"]["tolerance_rad"] = DISCRETE_TOLERANCE_RAD
+    section["discrete"]["passed"] = discrete_ok
+    section["passed"] = discrete_ok
+    section["note"] = _OPEN_LOOP_NOTE
+    if strength is not None:
+        limited = section["strength_limited"]
+        limited["falls_behind"] = limited["max_error_rad"] > np.radians(1.0)
+        limited["note"] = (
+            "Motors clipped to the subject's strength at the simulated state. An error of "
+            "more than 1 degree means the planned lift needs more than this person has; "
+            f"the largest shortfall is at the {limited['worst_joint']} at "
+            f"{limited['worst_time_s']:.2f} s."
+        )
+    return section, replays
