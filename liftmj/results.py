@@ -82,6 +82,9 @@ def energy_summary(model: mujoco.MjModel, ev: Evaluation) -> dict[str, float]:
 
 
 def _json_ready(value: Any) -> Any:
+    """Plain JSON types: numpy scalars unwrapped, non-finite floats as null."""
+    if isinstance(value, np.generic):
+        value = value.item()
     if isinstance(value, float) and not np.isfinite(value):
         return None
     if isinstance(value, dict):
@@ -136,8 +139,24 @@ def write_csv(path: Path, columns: tuple[str, ...], table: np.ndarray) -> None:
         w.writerows([repr(float(x)) for x in row] for row in table)
 
 
-def write(result: Result, out_dir: str | os.PathLike[str]) -> None:
-    """Write results.json, timeseries.csv, trajectory.npz and model.xml to out_dir."""
+def write(
+    result: Result,
+    out_dir: str | os.PathLike[str],
+    *,
+    sections: dict[str, Any] | None = None,
+    arrays: dict[str, np.ndarray] | None = None,
+    columns: dict[str, np.ndarray] | None = None,
+) -> None:
+    """Write results.json, timeseries.csv, trajectory.npz and model.xml to out_dir.
+
+    Args:
+        result: The solved lift.
+        out_dir: Folder (created if missing).
+        sections: Further top-level results.json sections (verification, assessment).
+        arrays: Further trajectory.npz arrays (the replays).
+        columns: Further timeseries.csv columns, each (k+1,), appended after the
+            standard ones.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     lmodel.save_xml(result.task, out / "model.xml")
@@ -149,11 +168,15 @@ def write(result: Result, out_dir: str | os.PathLike[str]) -> None:
         out / "trajectory.npz",
         time=ev.time_s, qpos=qpos, qvel=ev.velocity, qacc=ev.acceleration,
         qfrc_inverse=ev.moment, joint_names=np.array(JOINTS), genes=result.genes,
-        coefficients=planner.coefficients(result.genes),
+        coefficients=planner.coefficients(result.genes), **(arrays or {}),
     )
-    write_csv(out / "timeseries.csv", TIMESERIES_COLUMNS, timeseries(ev))
-    (out / "results.json").write_text(json.dumps(summary(result, model), indent=2) + "\n",
-                                      encoding="utf-8")
+    extra = columns or {}
+    table = timeseries(ev)
+    if extra:
+        table = np.column_stack([table, *extra.values()])
+    write_csv(out / "timeseries.csv", TIMESERIES_COLUMNS + tuple(extra), table)
+    content = summary(result, model) | _json_ready(sections or {})
+    (out / "results.json").write_text(json.dumps(content, indent=2) + "\n", encoding="utf-8")
 
 
 def read(out_dir: str | os.PathLike[str]) -> Result:

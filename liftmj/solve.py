@@ -82,6 +82,7 @@ def solve(
     seed: int = 0,
     ga_config: ga.GAConfig | None = None,
     progress: Callable[[int, float], None] | None = None,
+    nthread: int | None = None,
 ) -> Result:
     """Find the optimal lift of a task.
 
@@ -90,12 +91,14 @@ def solve(
         seed: Seed of the one `numpy.random.Generator` behind every random draw.
         ga_config: GA settings (default `GAConfig.default()`).
         progress: Called as progress(generation, best J) after every generation.
+        nthread: Threads of the batched dynamics (default all CPUs; use 1 per worker when
+            running cases in parallel).
 
     Returns:
         The result; the same seed and settings give the same result, bit for bit.
     """
     config = ga_config or ga.GAConfig.default()
-    problem = Problem(task)
+    problem = Problem(task, nthread=nthread)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     out = ga.minimize(problem.cost, problem.bounds, config=config, rng=rng, progress=progress,

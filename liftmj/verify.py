@@ -22,6 +22,7 @@ the lift grows over it, so the continuous replay's error is largest at the end.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from typing import Any
 
@@ -37,6 +38,8 @@ from liftmj.trajectory import Planner
 DISCRETE_TOLERANCE_RAD = 1e-8
 #: Default timestep of the replays (s); rounded so that the lift is a whole number of steps.
 TIMESTEP_S = 0.0025
+#: A strength-limited replay this far behind the plan (rad) has run short of strength.
+SHORTFALL_RAD = float(np.radians(1.0))
 
 _OPEN_LOOP_NOTE = (
     "Open-loop replay of a standing chain is unstable (like balancing a broom): tiny "
@@ -88,8 +91,7 @@ class Replay:
 
 
 def _stepping_model(model: mujoco.MjModel, timestep_s: float, integrator: int) -> mujoco.MjModel:
-    m = mujoco.MjModel(model) if hasattr(mujoco.MjModel, "__copy__") else model
-    m = model.__copy__()
+    m = copy.copy(model)
     m.opt.timestep = timestep_s
     m.opt.integrator = integrator
     m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_INVDISCRETE
@@ -180,7 +182,7 @@ def replay_continuous(
     t, h = _grid(planner, timestep_s)
     stage_t = np.concatenate([t[:-1], t[:-1] + 0.5 * h, t[1:]])
     kin = planner.sample(genes, time_s=stage_t)
-    m = model.__copy__()
+    m = copy.copy(model)
     data = mujoco.MjData(m)
     act = _actuator_ids(m)
     tau = np.empty_like(kin.angle)
@@ -236,18 +238,23 @@ def verify(
             model, planner, genes, timestep_s=timestep_s, strength=strength
         )
     section: dict[str, Any] = {name: r.summary() for name, r in replays.items()}
-    discrete_ok = section["discrete"]["max_error_rad"] <= DISCRETE_TOLERANCE_RAD
+    discrete_ok = bool(section["discrete"]["max_error_rad"] <= DISCRETE_TOLERANCE_RAD)
     section["discrete"]["tolerance_rad"] = DISCRETE_TOLERANCE_RAD
     section["discrete"]["passed"] = discrete_ok
     section["passed"] = discrete_ok
     section["note"] = _OPEN_LOOP_NOTE
     if strength is not None:
         limited = section["strength_limited"]
-        limited["falls_behind"] = limited["max_error_rad"] > np.radians(1.0)
+        err = np.abs(replays["strength_limited"].error_rad).max(axis=1)
+        behind = np.flatnonzero(err > SHORTFALL_RAD)
+        limited["falls_behind"] = bool(behind.size)
+        limited["first_shortfall_time_s"] = (
+            float(replays["strength_limited"].time_s[behind[0]]) if behind.size else None
+        )
         limited["note"] = (
             "Motors clipped to the subject's strength at the simulated state. An error of "
             "more than 1 degree means the planned lift needs more than this person has; "
-            f"the largest shortfall is at the {limited['worst_joint']} at "
-            f"{limited['worst_time_s']:.2f} s."
+            "first_shortfall_time_s is when the replay first falls 1 degree behind, and "
+            "worst_joint / worst_time_s where it is furthest behind."
         )
     return section, replays

@@ -1,0 +1,100 @@
+"""The paper's nine interactive questions (section 4.4), asked in its order.
+
+Each question shows its default (the paper's sample); an empty answer takes it; an invalid
+answer is re-asked with the reason. Answers may come from a pipe, one per line.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from typing import Any, TextIO
+
+from liftmj.task import JOINTS, Load, Subject, Task
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"{text!r} is not a number") from None
+
+
+def _angles(text: str) -> list[float]:
+    parts = [p for p in re.split(r"[\s,\[\]]+", text) if p]
+    if len(parts) != len(JOINTS):
+        raise ValueError(
+            f"{text!r} has {len(parts)} values: expected 5 angles (ankle knee hip shoulder "
+            "elbow) in degrees, e.g. 50 5 15 40 145"
+        )
+    return [_number(p) for p in parts]
+
+
+def _word(text: str) -> str:
+    return text.strip().lower()
+
+
+# (question as in the paper, parser, how to check the value alone, default from the sample)
+_SAMPLE = Task.sample()
+QUESTIONS: tuple[tuple[str, str, Callable[[str], Any], Callable[[Any], object], Any], ...] = (
+    ("mass_kg", "Enter the mass of the person [kg]", _number,
+     lambda v: Subject(mass_kg=v), _SAMPLE.subject.mass_kg),
+    ("stature_m", "Enter the height of the person [m]", _number,
+     lambda v: Subject(stature_m=v), _SAMPLE.subject.stature_m),
+    ("load_kg", "Enter the mass of the load to be lifted [kg]", _number,
+     lambda v: Load(mass_kg=v), _SAMPLE.load.mass_kg),
+    ("age_years", "Enter the age of the person [years]", _number,
+     lambda v: Subject(age_years=v), _SAMPLE.subject.age_years),
+    ("gender", "Enter the gender of the person [male or female]", _word,
+     lambda v: Subject(gender=v), _SAMPLE.subject.gender),
+    ("duration_s", "Enter the duration of the lift [sec]", _number,
+     lambda v: _SAMPLE.replace(duration_s=v), _SAMPLE.duration_s),
+    ("start_deg", "Enter the initial angular positions of the body segments [deg]", _angles,
+     lambda v: _SAMPLE.replace(start_deg=v), list(_SAMPLE.start_deg)),
+    ("end_deg", "Enter the final angular positions of the body segments [deg]", _angles,
+     lambda v: _SAMPLE.replace(end_deg=v), list(_SAMPLE.end_deg)),
+    ("strength", "Enter the choice of the strength type [static or dynamic]", _word,
+     lambda v: _SAMPLE.replace(strength=v), _SAMPLE.strength),
+)
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, list):
+        return " ".join(f"{v:g}" for v in value)
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _ask(stdin: TextIO, stdout: TextIO, question: str, parse: Callable[[str], Any],
+         check: Callable[[Any], object], default: Any) -> Any:
+    while True:
+        stdout.write(f"{question} (default {_show(default)}): ")
+        stdout.flush()
+        line = stdin.readline()
+        if not line:
+            raise ValueError(f"no answer to {question!r}: the input ended")
+        text = line.strip()
+        if not text:
+            return default
+        try:
+            value = parse(text)
+            check(value)
+        except ValueError as e:
+            stdout.write(f"  invalid: {e}; please answer again\n")
+            continue
+        return value
+
+
+def ask_task(stdin: TextIO, stdout: TextIO) -> Task:
+    """Ask the nine questions and build the task (the rest of it is the sample's)."""
+    answers = {key: _ask(stdin, stdout, q, parse, check, default)
+               for key, q, parse, check, default in QUESTIONS}
+    # Each answer was checked alone against the sample's other fields; the angles only
+    # depend on the joint ranges, so the combination is valid too.
+    return _SAMPLE.replace(
+        subject=Subject(answers["mass_kg"], answers["stature_m"], answers["age_years"],
+                        answers["gender"]),
+        load=Load(mass_kg=answers["load_kg"]),
+        duration_s=answers["duration_s"],
+        start_deg=answers["start_deg"], end_deg=answers["end_deg"],
+        strength=answers["strength"],
+    )
