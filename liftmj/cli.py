@@ -70,6 +70,8 @@ def _add_task_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--objective", metavar="mur|moment",
                    help="mur: ∫Σ(M/S)² dt (the paper's); moment: ∫ΣM² dt (N²·m²·s)")
     g.add_argument("--samples", type=int, metavar="K", help="integration intervals over the lift")
+    g.add_argument("--basis", metavar="poly",
+                   help="trajectory family (poly: polynomial through interior angle knots)")
     g.add_argument("--basis-size", type=int, metavar="N",
                    help="free trajectory parameters per joint (2 = the paper's 7th order)")
     g.add_argument("--free-end-acceleration", action="store_true", default=None,
@@ -144,7 +146,8 @@ def task_from_args(args: argparse.Namespace) -> Any:
         ("load", "mass_kg"): args.load, ("lift", "duration_s"): args.duration,
         ("lift", "start_deg"): args.start, ("lift", "end_deg"): args.end,
         ("strength", "kind"): args.strength, ("cost", "objective"): args.objective,
-        ("cost", "samples"): args.samples, ("trajectory", "basis_size"): args.basis_size,
+        ("cost", "samples"): args.samples, ("trajectory", "basis"): args.basis,
+        ("trajectory", "basis_size"): args.basis_size,
         ("trajectory", "free_end_acceleration"): args.free_end_acceleration,
         ("niosh", "frequency_per_min"): args.frequency,
         ("niosh", "duration_h"): args.work_duration, ("niosh", "coupling"): args.coupling,
@@ -159,7 +162,7 @@ def task_from_args(args: argparse.Namespace) -> Any:
 
 def _given(args: argparse.Namespace) -> bool:
     names = ("case", "mass", "height", "age", "gender", "load", "box", "duration", "start", "end",
-             "strength", "objective", "samples", "basis_size", "free_end_acceleration",
+             "strength", "objective", "samples", "basis", "basis_size", "free_end_acceleration",
              "frequency", "work_duration", "coupling")
     return any(getattr(args, n) is not None for n in names)
 

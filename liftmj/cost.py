@@ -194,13 +194,30 @@ class Problem:
     def evaluate(self, genes: np.ndarray) -> Evaluation:
         """Full time histories and the cost broken into its terms for one gene vector."""
         g = np.asarray(genes, dtype=float).reshape(-1)
-        kin = self.planner.sample(g)
+        return self.evaluate_kinematics(self.planner.sample(g), genes=g)
+
+    def evaluate_kinematics(self, kin: Samples, *, genes: np.ndarray | None = None) -> Evaluation:
+        """The same analysis for any sampled motion (e.g. a measured lift).
+
+        Args:
+            kin: Angles, velocities and accelerations, (k+1, 5) each, at `kin.time_s`, which
+                must be the problem's sample times (build the Problem with `samples=k`).
+            genes: The genes of a planned motion, or None (stored as an empty array).
+        """
+        if kin.angle.shape != (len(self.planner.time_s), len(JOINTS)) or not np.allclose(
+            kin.time_s, self.planner.time_s
+        ):
+            raise ValueError(
+                f"kinematics have {kin.angle.shape[0]} samples over {kin.time_s[-1]:g} s; this "
+                f"problem integrates over {len(self.planner.time_s)} samples of "
+                f"{self.planner.duration_s:g} s (build Problem(task, samples=k) to match)"
+            )
         k = self._kinetics(kin)
         terms, strength, viol = self._terms(kin, k)
         pos, neg = self.strength.both_directions(kin.angle, kin.velocity)
         terms_f = {name: float(value) for name, value in terms.items()}
         return Evaluation(
-            genes=g,
+            genes=np.zeros(0) if genes is None else genes,
             time_s=kin.time_s,
             angle=kin.angle,
             velocity=kin.velocity,

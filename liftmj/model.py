@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from liftmj import anthropometry
-from liftmj.task import JOINTS, Load, Subject, Task
+from liftmj.task import Load, Subject, Task
 
 #: Paper angles (rad) of the qpos = 0 posture: upright, arms hanging, joints straight.
 UPRIGHT_RAD = np.radians([90.0, 180.0, 180.0, 0.0, 180.0])
@@ -160,7 +160,3 @@ def save_xml(task: Task, path: str | os.PathLike[str]) -> None:
     spec.compile()
     Path(path).write_text(spec.to_xml(), encoding="utf-8")
 
-
-def dof_ids(model: mujoco.MjModel) -> np.ndarray:
-    """qpos and dof addresses (equal for hinges) of the five lifting joints, in `JOINTS` order, (5,) int."""
-    return np.array([model.joint(j).dofadr[0] for j in JOINTS])

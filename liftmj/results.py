@@ -38,9 +38,9 @@ from liftmj.task import JOINTS, Task
 _JOINT_COLUMNS = ("angle_deg", "velocity_deg_s", "acceleration_deg_s2", "moment_Nm",
                   "strength_Nm", "mur", "power_W")
 TIMESERIES_COLUMNS: tuple[str, ...] = (
-    ("time_s",)
-    + tuple(f"{j}_{c}" for j in JOINTS for c in _JOINT_COLUMNS)
-    + ("load_x_m", "load_z_m", "com_x_m", "com_z_m", "cop_x_m")
+    "time_s",
+    *(f"{j}_{c}" for j in JOINTS for c in _JOINT_COLUMNS),
+    "load_x_m", "load_z_m", "com_x_m", "com_z_m", "cop_x_m",
 )
 
 

@@ -74,13 +74,16 @@ def _choice(field: str, value: Any, choices: tuple[str, ...]) -> str:
     return value.lower()
 
 
+_FIVE_ANGLES = "5 angles (ankle, knee, hip, shoulder, elbow) in degrees"
+
+
 def _angles(field: str, value: Any) -> tuple[float, ...]:
     try:
         items = list(value)
     except TypeError:
-        raise _fail(field, value, "5 angles (ankle, knee, hip, shoulder, elbow) in degrees") from None
+        raise _fail(field, value, _FIVE_ANGLES) from None
     if isinstance(value, str) or len(items) != len(JOINTS):
-        raise _fail(field, value, "5 angles (ankle, knee, hip, shoulder, elbow) in degrees")
+        raise _fail(field, value, _FIVE_ANGLES)
     return tuple(_finite(f"{field}[{JOINTS[i]}]", v) for i, v in enumerate(items))
 
 
@@ -265,7 +268,7 @@ class Task:
         set_("basis", _choice("basis", self.basis, BASES))
         size = self.basis_size
         if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not 1 <= size <= 12:
-            raise _fail("basis_size", size, "a whole number of free parameters per joint in [1, 12]")
+            raise _fail("basis_size", size, "a whole number of parameters per joint in [1, 12]")
         set_("basis_size", int(size))
         if not isinstance(self.free_end_acceleration, bool):
             raise _fail("free_end_acceleration", self.free_end_acceleration, "true or false")
