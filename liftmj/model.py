@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 from importlib import resources
 from pathlib import Path
+from xml.etree import ElementTree
 
 import mujoco
 import numpy as np
@@ -154,9 +155,33 @@ def for_task(task: Task, *, ground_reaction: bool = False) -> mujoco.MjModel:
     return build(task.subject, task.load, ground_reaction=ground_reaction)
 
 
+def _numbers(values: np.ndarray) -> str:
+    return " ".join(repr(float(v)) for v in values)
+
+
+def to_xml(spec: mujoco.MjSpec) -> str:
+    """The spec as MJCF text, with every body's pose and inertia at full precision.
+
+    `MjSpec.to_xml` writes 6 significant digits; the dynamics (body positions, masses, COMs
+    and inertias) are rewritten with all 17 so that the saved model reproduces liftmj's
+    numbers exactly. Drawing sizes stay as written.
+    """
+    spec.compile()
+    root = ElementTree.fromstring(spec.to_xml())
+    for element in root.iter("body"):
+        body = spec.body(element.get("name"))
+        if element.get("pos") is not None:
+            element.set("pos", _numbers(body.pos))
+        inertial = element.find("inertial")
+        if inertial is not None:
+            inertial.set("pos", _numbers(body.ipos))
+            inertial.set("mass", repr(float(body.mass)))
+            inertial.set("diaginertia", _numbers(body.inertia))
+    ElementTree.indent(root)
+    return ElementTree.tostring(root, encoding="unicode") + "\n"
+
+
 def save_xml(task: Task, path: str | os.PathLike[str]) -> None:
     """Write the scaled, standalone model (`model.xml`) that MuJoCo loads directly."""
-    spec = build_spec(task.subject, task.load)
-    spec.compile()
-    Path(path).write_text(spec.to_xml(), encoding="utf-8")
+    Path(path).write_text(to_xml(build_spec(task.subject, task.load)), encoding="utf-8")
 

@@ -429,9 +429,9 @@ def _check_keys(prefix: str, data: Any, schema: dict[str, Any]) -> None:
     for key, value in data.items():
         if key not in schema:
             close = difflib.get_close_matches(key, list(schema), n=1)
-            hint = f" (did you mean {prefix}{close[0]!r}?)" if close else ""
+            hint = f" (did you mean {prefix + close[0]!r}?)" if close else ""
             raise ValueError(
-                f"unknown key {prefix}{key!r}{hint}; accepted: " + ", ".join(schema)
+                f"unknown key {prefix + key!r}{hint}; accepted: " + ", ".join(schema)
             )
         if isinstance(schema[key], dict):
             _check_keys(f"{prefix}{key}.", value, schema[key])
