@@ -1,0 +1,610 @@
+"""Offscreen rendering of a lift: an H.264 video, a stroboscopic picture and single frames.
+
+Everything is drawn from the model's fixed camera ``side`` with MuJoCo's classic OpenGL
+renderer, headless. The load's path is overlaid as a polyline of thin capsules, pulled
+towards the camera along each viewing ray so that the body never hides it while it still
+projects onto the true path; the base of support (site ``base_of_support``, group 0) is
+drawn because site group 0 is enabled.
+
+GL backend. `mujoco` reads ``MUJOCO_GL`` once, when it is imported, to pick the class
+behind ``mujoco.GLContext`` (unset on Linux means GLFW, which needs a display), and liftmj
+imports `mujoco` everywhere, so setting the variable later changes nothing. This module
+therefore never relies on ``mujoco.GLContext``: `select_backend` decides on a backend
+(``MUJOCO_GL`` if the user set it, otherwise EGL, then OSMesa) by creating a tiny context in a
+child Python process, so a broken driver cannot crash or poison this process, and the
+renderer then creates its context from that backend's own module (``mujoco.egl``,
+``mujoco.osmesa``, ``mujoco.glfw``). When no backend works, `RenderUnavailable` says which
+packages to install; callers catch it and write their other outputs.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import functools
+import importlib
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import imageio.v3 as iio
+import imageio_ffmpeg
+import mujoco
+import numpy as np
+
+#: Backends tried in order when ``MUJOCO_GL`` is not set.
+BACKENDS: tuple[str, ...] = ("egl", "osmesa")
+
+#: What to install and set, appended to every `RenderUnavailable` message.
+INSTALL_HINT = (
+    "install EGL (Debian: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) or OSMesa "
+    "(Debian: apt-get install libosmesa6) and set MUJOCO_GL=egl or MUJOCO_GL=osmesa"
+)
+
+_DISABLED = ("disable", "disabled", "off", "false", "0")
+_PROBE_TIMEOUT_S = 60.0
+_PROBE_CODE = """
+import mujoco
+ctx = mujoco.GLContext(64, 64)
+ctx.make_current()
+model = mujoco.MjModel.from_xml_string("<mujoco/>")
+con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+con.free()
+ctx.free()
+print("liftmj-gl-ok")
+"""
+
+CAMERA = "side"
+LOAD_BODY = "load"
+TRACE_RGBA = (0.1, 0.35, 0.85, 1.0)
+TRACE_RADIUS_M = 0.008
+TRACE_MAX_SEGMENTS = 2000
+STROBE_POSES = 7
+STROBE_MIN_ALPHA = 0.15  # the oldest pose's opacity; the newest is opaque
+STROBE_MAX_ALPHA = 0.45  # the second newest pose's opacity
+STROBE_LAYER_M = 0.3  # depth between the poses' layers at the subject's distance
+STROBE_SLIM = 0.5  # older poses' capsules and spheres are drawn this much thinner
+SHADOW_SIZE_MAX = 1024  # shadow map, pixels: 2048 costs half the frame rate in software GL
+BACKDROP_RGBA = (0.8, 0.83, 0.87, 1.0)
+BACKDROP_BEHIND_M = 2.0  # behind the root body, along the camera's horizontal view direction
+
+
+class RenderUnavailable(RuntimeError):  # noqa: N818 (the name is part of the API)
+    """No OpenGL backend can render offscreen; the message is one line with the fix."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RenderStats:
+    """What `render_video` did.
+
+    Attributes:
+        frames: Frames written.
+        seconds: Wall time of rendering and encoding, s.
+        fps_rendered: Frames per second of wall time (not the video's frame rate).
+        size: (width, height) in pixels.
+        backend: The GL backend used (``egl``, ``osmesa``, ...).
+    """
+
+    frames: int
+    seconds: float
+    fps_rendered: float
+    size: tuple[int, int]
+    backend: str
+
+
+def _one_line(text: str, limit: int = 160) -> str:
+    line = " ".join(str(text).split())
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+def _unavailable(reason: str) -> RenderUnavailable:
+    return RenderUnavailable(f"offscreen rendering unavailable ({_one_line(reason, 400)}): "
+                             + INSTALL_HINT)
+
+
+def _probe(backend: str) -> str | None:
+    """Try a 64x64 context with ``MUJOCO_GL=backend`` in a child process.
+
+    Returns:
+        None when it works, else a one-line reason.
+    """
+    env = {**os.environ, "MUJOCO_GL": backend}
+    try:
+        done = subprocess.run([sys.executable, "-c", _PROBE_CODE], env=env, capture_output=True,
+                              text=True, timeout=_PROBE_TIMEOUT_S, check=False)
+    except (OSError, subprocess.SubprocessError) as err:
+        return _one_line(f"probe failed: {err}")
+    if done.returncode == 0 and "liftmj-gl-ok" in done.stdout:
+        return None
+    lines = [ln for ln in done.stderr.splitlines() if ln.strip()]
+    return _one_line(lines[-1] if lines else f"probe exited with status {done.returncode}")
+
+
+@functools.cache
+def _select(requested: str) -> tuple[str | None, str]:
+    """(backend, "") or (None, reason) for a ``MUJOCO_GL`` value ("" = not set)."""
+    if requested in _DISABLED:
+        return None, f"MUJOCO_GL={requested} disables OpenGL"
+    if requested:
+        why = _probe(requested)
+        return (requested, "") if why is None else (None, f"MUJOCO_GL={requested}: {why}")
+    failures = []
+    for backend in BACKENDS:
+        why = _probe(backend)
+        if why is None:
+            return backend, ""
+        failures.append(f"{backend}: {why}")
+    return None, "; ".join(failures)
+
+
+def select_backend() -> str:
+    """Choose the OpenGL backend for offscreen rendering.
+
+    ``MUJOCO_GL`` wins if set; otherwise EGL, then OSMesa. Each candidate is tried by
+    creating a small context in a child process (about a second, once per process and
+    ``MUJOCO_GL`` value; the answer is cached), so nothing is created in this process.
+
+    Returns:
+        The backend name, e.g. ``"egl"``.
+
+    Raises:
+        RenderUnavailable: No backend works; the one-line message names the packages.
+    """
+    backend, why = _select(os.environ.get("MUJOCO_GL", "").strip().lower())
+    if backend is None:
+        raise _unavailable(why)
+    return backend
+
+
+def _context_class(backend: str) -> Any:
+    gl_context = sys.modules.get("mujoco.rendering.classic.gl_context")
+    if (gl_context is not None and getattr(gl_context, "_MUJOCO_GL", None) == backend
+            and hasattr(mujoco, "GLContext")):
+        return mujoco.GLContext
+    name = {"egl": "mujoco.egl", "osmesa": "mujoco.osmesa", "cgl": "mujoco.cgl"}
+    return importlib.import_module(name.get(backend, "mujoco.glfw")).GLContext
+
+
+def _check_size(size: tuple[int, int], *, even: bool = False) -> tuple[int, int]:
+    width, height = (int(v) for v in size)
+    if width <= 0 or height <= 0:
+        raise ValueError(f"size = {size!r} is invalid: expected (width, height) > 0 pixels")
+    if even and (width % 2 or height % 2):
+        raise ValueError(f"size = {size!r} is invalid: H.264 (yuv420p) needs even width and "
+                         "height")
+    return width, height
+
+
+def _qpos_rows(model: mujoco.MjModel, qpos: np.ndarray, name: str) -> np.ndarray:
+    q = np.asarray(qpos, dtype=float)
+    if q.ndim != 2 or q.shape[1] != model.nq or q.shape[0] == 0:
+        raise ValueError(f"{name} has shape {q.shape}: expected (n >= 1, nq = {model.nq})")
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"{name} has non-finite values")
+    return q
+
+
+def _trace_points(trace: np.ndarray | None, name: str = "trace") -> np.ndarray | None:
+    if trace is None:
+        return None
+    points = np.asarray(trace, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"{name} has shape {points.shape}: expected (n, 3) metres")
+    return points
+
+
+def load_path(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
+    """World positions of the load's centre (body ``load``) over a motion.
+
+    Args:
+        model: The lifter model.
+        qpos: Joint positions, (n, nq) rad.
+
+    Returns:
+        Points, (n, 3) m; (0, 3) if the model has no body ``load``.
+    """
+    q = _qpos_rows(model, qpos, "qpos")
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, LOAD_BODY)
+    if body < 0:
+        return np.zeros((0, 3))
+    data = mujoco.MjData(model)
+    out = np.empty((len(q), 3))
+    for k, row in enumerate(q):
+        data.qpos[:] = row
+        mujoco.mj_kinematics(model, data)
+        out[k] = data.xpos[body]
+    return out
+
+
+def resample(time_s: np.ndarray, qpos: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Resample a motion to video frames in real time by linear interpolation.
+
+    Frame k is at ``time_s[0] + k / fps`` for every such time not after ``time_s[-1]``
+    (the end itself is included when it falls on a frame, up to 1e-9 of a frame).
+
+    Args:
+        time_s: Sample times, (m,) s, strictly increasing.
+        qpos: Joint positions at those times, (m, nq) rad.
+        fps: Video frame rate, frames/s.
+
+    Returns:
+        Frame times (n,) s and the interpolated joint positions (n, nq) rad.
+    """
+    t = np.asarray(time_s, dtype=float)
+    q = np.asarray(qpos, dtype=float)
+    if t.ndim != 1 or t.size == 0 or q.ndim != 2 or q.shape[0] != t.size:
+        raise ValueError(f"time_s {t.shape} and qpos {q.shape} must be (m,) and (m, nq)")
+    if t.size > 1 and not np.all(np.diff(t) > 0):
+        raise ValueError("time_s must be strictly increasing")
+    if not (np.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps = {fps!r} is invalid: expected a number > 0")
+    count = int(np.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
+    frames = t[0] + np.arange(count) / fps
+    frames = np.minimum(frames, t[-1])
+    out = np.column_stack([np.interp(frames, t, q[:, j]) for j in range(q.shape[1])])
+    return frames, out.reshape(count, q.shape[1])
+
+
+class _Offscreen:
+    """One GL context, MuJoCo render context and scene, for one call."""
+
+    def __init__(self, model: mujoco.MjModel, size: tuple[int, int], *, camera: str,
+                 max_geom: int, antialias: bool = True) -> None:
+        self.width, self.height = size
+        model = copy.copy(model)  # a deep copy: the caller's model is untouched
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        model.vis.quality.shadowsize = min(model.vis.quality.shadowsize, SHADOW_SIZE_MAX)
+        if not antialias:  # multisampling is most of a software-GL frame's cost
+            model.vis.quality.offsamples = 0
+        self.model = model
+        self.data = mujoco.MjData(model)
+        cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if cam_id < 0:
+            raise ValueError(f"the model has no camera {camera!r}")
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self.camera.fixedcamid = cam_id
+        self.option = mujoco.MjvOption()
+        self.option.sitegroup[0] = 1  # heel, toe, grip and the base of support
+        self.scene = mujoco.MjvScene(model, maxgeom=max_geom)
+        self.rect = mujoco.MjrRect(0, 0, self.width, self.height)
+        self.buffer = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        self.backend = select_backend()
+        self._gl: Any = None
+        self._con: mujoco.MjrContext | None = None
+        try:
+            self._gl = _context_class(self.backend)(self.width, self.height)
+            self._gl.make_current()
+            self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
+        except Exception as err:
+            self.close()
+            raise _unavailable(f"{self.backend}: {type(err).__name__}: {err}") from err
+        if self._con.offWidth < self.width or self._con.offHeight < self.height:
+            got = (self._con.offWidth, self._con.offHeight)
+            self.close()
+            raise ValueError(f"the offscreen buffer is {got[0]}x{got[1]} pixels, smaller than "
+                             f"the requested {self.width}x{self.height}; reduce size")
+
+    def pose(self, qpos: np.ndarray) -> mujoco.MjData:
+        self.data.qpos[:] = qpos
+        mujoco.mj_forward(self.model, self.data)
+        return self.data
+
+    def update(self, qpos: np.ndarray) -> None:
+        """Pose the model and rebuild the scene from the camera."""
+        data = self.pose(qpos)
+        mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera,
+                               mujoco.mjtCatBit.mjCAT_ALL, self.scene)
+        # The floor's faint mirror image costs a second pass of the scene: not drawn.
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._add_backdrop()
+
+    def _add_backdrop(self) -> None:
+        """A pale vertical wall behind the subject, instead of black above the horizon."""
+        scene, data = self.scene, self.data
+        if scene.ngeom >= scene.maxgeom or self.model.nbody < 2:
+            return
+        cam = self.camera.fixedcamid
+        ahead = -data.cam_xmat[cam].reshape(3, 3)[:, 2].copy()
+        ahead[2] = 0.0
+        if np.linalg.norm(ahead) < 1e-6:  # looking straight down: no wall
+            return
+        ahead /= np.linalg.norm(ahead)
+        up = np.array([0.0, 0.0, 1.0])
+        side = np.cross(ahead, up)
+        eye = data.cam_xpos[cam]
+        reach = float(ahead @ (data.xpos[1] - eye)) + BACKDROP_BEHIND_M
+        half = np.array([4.0 * reach, 0.01, 2.0 * reach])
+        centre = eye + reach * ahead
+        centre[2] = half[2] - 0.05
+        mat = np.column_stack([side, ahead, up]).ravel()
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_BOX, half, centre, mat,
+                            np.array(BACKDROP_RGBA, dtype=np.float32))
+        geom.castshadow = 0
+        geom.specular = 0.0
+        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+        scene.ngeom += 1
+
+    def render(self) -> np.ndarray:
+        """Render the scene; (h, w, 3) uint8, top row first (a view of an internal buffer)."""
+        assert self._con is not None
+        self._gl.make_current()
+        mujoco.mjr_render(self.rect, self.scene, self._con)
+        mujoco.mjr_readPixels(self.buffer, None, self.rect, self._con)
+        return self.buffer[::-1]
+
+    def close(self) -> None:
+        if self._con is not None:
+            if self._gl is not None:
+                with self._gl.as_current():
+                    self._con.free()
+            else:
+                self._con.free()
+            self._con = None
+        if self._gl is not None:
+            self._gl.free()
+            self._gl = None
+
+    def __enter__(self) -> _Offscreen:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _eye_ahead(view: _Offscreen) -> tuple[np.ndarray, np.ndarray]:
+    """The camera's position (3,) m and viewing direction (3,), unit."""
+    cam = view.camera.fixedcamid
+    return (view.data.cam_xpos[cam].copy(),
+            -view.data.cam_xmat[cam].reshape(3, 3)[:, 2].copy())
+
+
+def _front_depth(scene: mujoco.MjvScene, eye: np.ndarray, ahead: np.ndarray) -> float | None:
+    """Depth along `ahead` of the nearest point of any body geom in the scene, m."""
+    depth = np.inf
+    for i in range(scene.ngeom):
+        geom = scene.geoms[i]
+        if geom.category != mujoco.mjtCatBit.mjCAT_DYNAMIC:
+            continue
+        # size summed bounds every geom type's half-extent (box, capsule, sphere, ...)
+        depth = min(depth, float(ahead @ (np.asarray(geom.pos) - eye)) - float(np.sum(geom.size)))
+    return depth if np.isfinite(depth) and depth > 0 else None
+
+
+def _add_trace(view: _Offscreen, points: np.ndarray) -> None:
+    """Append a path, (n, 3) m, as capsules and a dot at its last point.
+
+    Each point is moved along its viewing ray to just in front of the body geoms (and its
+    radius scaled alike), so the body never hides the path and the image is unchanged.
+    """
+    if len(points) == 0:
+        return
+    scene = view.scene
+    eye, ahead = _eye_ahead(view)
+    depth = _front_depth(scene, eye, ahead)
+    rays = points - eye
+    along = rays @ ahead
+    scale = np.ones(len(points))
+    if depth is not None:
+        scale = np.where(along > 0.97 * depth, 0.97 * depth / np.maximum(along, 1e-9), 1.0)
+    points = eye + rays * scale[:, None]
+    if len(points) > TRACE_MAX_SEGMENTS + 1:
+        keep = np.unique(np.linspace(0, len(points) - 1, TRACE_MAX_SEGMENTS + 1).astype(int))
+        points, scale = points[keep], scale[keep]
+    rgba = np.array(TRACE_RGBA, dtype=np.float32)
+    eye3 = np.eye(3).ravel()
+    last = len(points) - 1
+    for i in range(len(points)):
+        if scene.ngeom >= scene.maxgeom:
+            break
+        geom = scene.geoms[scene.ngeom]
+        dot = i == last
+        radius = TRACE_RADIUS_M * scale[i] * (2.2 if dot else 1.0)
+        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, np.full(3, radius), points[i],
+                            eye3, rgba)
+        if not dot and np.linalg.norm(points[i + 1] - points[i]) > 1e-9:
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, radius, points[i],
+                                 points[i + 1])
+        elif not dot:
+            continue
+        geom.castshadow = 0
+        geom.emission = 0.25
+        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+        scene.ngeom += 1
+
+
+def _max_geom(model: mujoco.MjModel, poses: int, points: int) -> int:
+    return (model.ngeom + model.nsite + 8) * poses + min(points, TRACE_MAX_SEGMENTS + 1) + 100
+
+
+def render_frame(model: mujoco.MjModel, qpos: np.ndarray, *, size: tuple[int, int] = (1280, 720),
+                 trace: np.ndarray | None = None, camera: str = CAMERA) -> np.ndarray:
+    """Render one pose from the side camera.
+
+    Args:
+        model: The lifter model (its offscreen buffer is enlarged on a copy if needed).
+        qpos: Joint positions, (nq,) rad.
+        size: (width, height) in pixels.
+        trace: Path to overlay, (n, 3) m, e.g. `load_path`; None draws none.
+        camera: Name of the fixed camera.
+
+    Returns:
+        The image, (height, width, 3) uint8 RGB, top row first.
+
+    Raises:
+        RenderUnavailable: No OpenGL backend works.
+    """
+    width, height = _check_size(size)
+    q = _qpos_rows(model, np.asarray(qpos, dtype=float)[None, :], "qpos")
+    points = _trace_points(trace)
+    count = 0 if points is None else len(points)
+    with _Offscreen(model, (width, height), camera=camera,
+                    max_geom=_max_geom(model, 1, count)) as view:
+        view.update(q[0])
+        if points is not None:
+            _add_trace(view, points)
+        return view.render().copy()
+
+
+def render_video(model: mujoco.MjModel, qpos: np.ndarray, path: str | os.PathLike[str], *,
+                 fps: float = 30, size: tuple[int, int] = (1280, 720),
+                 trace: np.ndarray | None = None, camera: str = CAMERA,
+                 antialias: bool = False) -> RenderStats:
+    """Write a motion as an H.264 MP4 (yuv420p) from the side camera, load path traced.
+
+    Frames play in real time: frame k is shown at ``k / fps``; use `resample` to bring a
+    motion sampled at other times to the frame rate first.
+
+    Args:
+        model: The lifter model (its offscreen buffer is enlarged on a copy if needed).
+        qpos: Joint positions of the frames, (n, nq) rad, already at `fps`.
+        path: Output file (``.mp4``); its directory must exist.
+        fps: Frame rate, frames/s.
+        size: (width, height) in pixels, both even.
+        trace: The load's path, (n, 3) m, one point per frame; frame k draws points 0..k.
+            None uses the load body's centre of each frame (`load_path`); an empty (0, 3)
+            array draws no path.
+        camera: Name of the fixed camera.
+        antialias: Multisample as the model asks (``offsamples``); off by default, since it
+            halves the frame rate in software GL and H.264 softens the edges anyway.
+
+    Returns:
+        Frames written, wall time and rate of rendering, size and backend.
+
+    Raises:
+        RenderUnavailable: No OpenGL backend works (nothing is written).
+    """
+    width, height = _check_size(size, even=True)
+    q = _qpos_rows(model, qpos, "qpos")
+    if not (np.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps = {fps!r} is invalid: expected a number > 0")
+    points = load_path(model, q) if trace is None else _trace_points(trace)
+    assert points is not None
+    if len(points) not in (0, len(q)):
+        raise ValueError(f"trace has {len(points)} points for {len(q)} frames")
+    start = time.perf_counter()
+    with _Offscreen(model, (width, height), camera=camera,
+                    max_geom=_max_geom(model, 1, len(points)), antialias=antialias) as view:
+        writer = imageio_ffmpeg.write_frames(
+            str(path), (width, height), fps=float(fps), codec="libx264", pix_fmt_in="rgb24",
+            pix_fmt_out="yuv420p", quality=8, macro_block_size=2, ffmpeg_log_level="error",
+            output_params=["-preset", "veryfast", "-movflags", "+faststart"])
+        writer.send(None)  # start ffmpeg
+        try:
+            for k, row in enumerate(q):
+                view.update(row)
+                _add_trace(view, points[: k + 1])
+                writer.send(np.ascontiguousarray(view.render()))
+        finally:
+            writer.close()
+    seconds = time.perf_counter() - start
+    return RenderStats(frames=len(q), seconds=seconds, fps_rendered=len(q) / seconds,
+                       size=(width, height), backend=view.backend)
+
+
+def _ghost(scene: mujoco.MjvScene, first: int, alpha: float, scale: float,
+           eye: np.ndarray) -> None:
+    """Turn the scene geoms from index `first` on into a ghost of an older pose.
+
+    The ghost is slimmer, fainter and shadowless, and moved towards the camera by a
+    homothety about the eye (factor `scale`), which leaves its image unchanged but puts
+    every pose in its own depth layer: no interpenetration, clean blending.
+    """
+    round_ = (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE,
+              mujoco.mjtGeom.mjGEOM_CYLINDER)
+    for i in range(first, scene.ngeom):
+        geom = scene.geoms[i]
+        if geom.type in round_:
+            geom.size[0] = geom.size[0] * STROBE_SLIM
+            if geom.type == mujoco.mjtGeom.mjGEOM_SPHERE:
+                geom.size[1:] = geom.size[0]
+        geom.size[:] = np.asarray(geom.size) * scale
+        geom.pos[:] = eye + (np.asarray(geom.pos) - eye) * scale
+        geom.rgba[3] = geom.rgba[3] * alpha
+        geom.transparent = 1
+        geom.castshadow = 0
+        geom.camdist = float(np.linalg.norm(np.asarray(geom.pos) - eye))
+
+
+def _still_bodies(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
+    """Bodies (nbody,) bool whose pose is the same in every row of q (world, the feet)."""
+    data = mujoco.MjData(model)
+    poses = []
+    for row in q:
+        data.qpos[:] = row
+        mujoco.mj_kinematics(model, data)
+        poses.append(np.hstack([data.xpos, data.xquat]))
+    stacked = np.array(poses)
+    return np.all(np.isclose(stacked, stacked[-1:], atol=1e-9), axis=(0, 2))
+
+
+def render_stroboscope(model: mujoco.MjModel, qpos: np.ndarray, path: str | os.PathLike[str], *,
+                       size: tuple[int, int] = (1280, 720), trace: np.ndarray | None = None,
+                       poses: int = STROBE_POSES, camera: str = CAMERA) -> None:
+    """Write a stroboscopic PNG of a lift: several poses in one frame, older ones fainter.
+
+    The newest pose is opaque and casts the shadow; older ones are slimmer, semi-transparent
+    ghosts (opacity from 0.15 for the oldest to 0.45), each in its own depth layer in front
+    of the newest (see `_ghost`), the load's path in front of all. Bodies that never move
+    (the foot) are drawn once.
+
+    Args:
+        model: The lifter model (its offscreen buffer is enlarged on a copy if needed).
+        qpos: Joint positions, (m, nq) rad: the poses, or a whole motion of which `poses`
+            evenly spaced rows (first and last included) are drawn.
+        path: Output file (``.png``).
+        size: (width, height) in pixels.
+        trace: The load's path, (n, 3) m, drawn whole; None uses the load body's centre at
+            every row of `qpos` (`load_path`); an empty (0, 3) array draws no path.
+        poses: Most poses to draw.
+        camera: Name of the fixed camera.
+
+    Raises:
+        RenderUnavailable: No OpenGL backend works (nothing is written).
+    """
+    width, height = _check_size(size)
+    q = _qpos_rows(model, qpos, "qpos")
+    if poses < 1:
+        raise ValueError(f"poses = {poses!r} is invalid: expected >= 1")
+    points = load_path(model, q) if trace is None else _trace_points(trace)
+    assert points is not None
+    rows = np.unique(np.round(np.linspace(0, len(q) - 1, min(poses, len(q)))).astype(int))
+    # Geoms and sites of bodies that never move go to a group the older poses do not show.
+    model = copy.copy(model)
+    still = _still_bodies(model, q[rows])
+    hidden = mujoco.mjNGROUP - 1
+    for group, body in ((model.geom_group, model.geom_bodyid),
+                        (model.site_group, model.site_bodyid)):
+        group[still[body] & (group < 3)] = hidden
+    with _Offscreen(model, (width, height), camera=camera,
+                    max_geom=_max_geom(model, len(rows), len(points))) as view:
+        view.option.geomgroup[hidden] = 1
+        view.option.sitegroup[hidden] = 1
+        view.update(q[rows[-1]])  # the newest pose, with the floor and the lights
+        eye, ahead = _eye_ahead(view)
+        older = copy.copy(view.option)
+        older.geomgroup[hidden] = 0
+        older.sitegroup[hidden] = 0
+        # Older poses stand in layers in front of the newest, the oldest nearest the camera.
+        reach = float(ahead @ (view.data.xpos[1] - eye))
+        layer = STROBE_LAYER_M / max(reach, 1e-6)
+        count = len(rows) - 1
+        for rank, row in enumerate(rows[:-1]):
+            data = view.pose(q[row])
+            first = view.scene.ngeom
+            mujoco.mjv_addGeoms(view.model, data, older, mujoco.MjvPerturb(),
+                                mujoco.mjtCatBit.mjCAT_DYNAMIC, view.scene)
+            alpha = STROBE_MIN_ALPHA + (STROBE_MAX_ALPHA - STROBE_MIN_ALPHA) * rank / max(
+                count - 1, 1)
+            scale = max(1.0 - layer * (count - rank), 0.05)
+            _ghost(view.scene, first, alpha, scale, eye)
+        view.pose(q[rows[-1]])
+        _add_trace(view, points)
+        image = view.render().copy()
+    iio.imwrite(Path(path), image)
