@@ -296,11 +296,30 @@ _COMMANDS = {"lift": cmd_lift, "batch": cmd_batch, "verify": cmd_verify, "render
              "model": cmd_model}
 
 
+def _check_gl_environment() -> None:
+    """Fail early, in one line, where `import mujoco` itself would crash.
+
+    mujoco reads MUJOCO_GL when it is imported; with `osmesa` and no libOSMesa the import
+    raises deep inside PyOpenGL. liftmj picks its render backend itself (render.py), so an
+    unset MUJOCO_GL is fine.
+    """
+    import ctypes.util
+
+    if os.environ.get("MUJOCO_GL", "").lower() == "osmesa" and not ctypes.util.find_library(
+        "OSMesa"
+    ):
+        raise UsageError(
+            "MUJOCO_GL = 'osmesa' but libOSMesa is not installed: install it (Debian: apt-get "
+            "install libosmesa6), or set MUJOCO_GL=egl, or unset MUJOCO_GL"
+        )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     try:
+        _check_gl_environment()
         args = build_parser().parse_args(argv)
         if args.command is None:
             raise UsageError("liftmj: a command is needed: lift, batch, verify, render or model "

@@ -28,6 +28,9 @@ GROUND_JOINTS: tuple[str, ...] = ("ground_x", "ground_z", "ground_pitch")
 
 TEMPLATE = "lifter.xml"
 
+#: Radius of the drawn head as a fraction of stature (drawing only, not used in any number).
+HEAD_DRAWING_RADIUS = 0.06
+
 
 def template_path(name: str = TEMPLATE) -> Path:
     """Locate an MJCF template, in an installed package or in a source checkout."""
@@ -120,10 +123,13 @@ def build_spec(subject: Subject, load: Load, *, ground_reaction: bool = False) -
         _set_inertial(spec.body(name), seg[name], sign)
         # Drawn capsules are one side's limb (the lumped radius would look bloated).
         _set_capsule(spec.geom(name), seg[name].length_m, seg[name].radius_m, sign)
+    # The head is drawn only (its mass is in the trunk's): a sphere whose top is at the
+    # stature, its size a drawing choice.
     head = spec.geom("head")
-    head_radius = 0.5 * (1.0 - anthropometry.table()["landmarks"]["shoulder"]) * subject.stature_m
+    head_radius = HEAD_DRAWING_RADIUS * subject.stature_m
     head.size = [head_radius, 0.0, 0.0]
-    head.pos = [0.0, 0.0, seg["trunk"].length_m + head_radius]
+    top_above_shoulder = (1.0 - anthropometry.table()["landmarks"]["shoulder"]) * subject.stature_m
+    head.pos = [0.0, 0.0, seg["trunk"].length_m + top_above_shoulder - head_radius]
 
     grip = seg["forearm"].length_m
     spec.site("grip").pos = [0.0, 0.0, -grip]

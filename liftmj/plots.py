@@ -22,7 +22,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
-from liftmj import anthropometry
+from liftmj import anthropometry, assess
 from liftmj import model as lmodel
 from liftmj.dynamics import energies
 from liftmj.solve import Result
@@ -306,6 +306,29 @@ def plot_convergence(result: Result, path: Path) -> None:
     _finish(fig, result, "Genetic algorithm convergence", path)
 
 
+def plot_lowback(result: Result, path: Path) -> None:
+    """L5/S1 compression and shear (hip-level estimate) against the NIOSH limits."""
+    sections, columns = assess.assess(result.task, result.report)
+    low = sections["lowback"]
+    t = result.report.time_s
+    fig = _figure()
+    ax = fig.subplots()
+    ax.plot(t, columns["lowback_compression_N"], color="tab:red", lw=1.8, label="compression")
+    ax.plot(t, columns["lowback_shear_N"], color="tab:blue", lw=1.4, label="shear")
+    ax.axhline(low["action_limit_N"], color="tab:orange", ls="--", lw=1.2,
+               label=f"NIOSH action limit ({low['action_limit_N']:.0f} N)")
+    ax.axhline(low["maximum_limit_N"], color="darkred", ls="--", lw=1.2,
+               label=f"maximum permissible limit ({low['maximum_limit_N']:.0f} N)")
+    ax.set_xlabel(_TIME_LABEL)
+    ax.set_ylabel("force at L5/S1 (N)")
+    _grid(ax)
+    _outside_legend(ax)
+    ax.set_title(f"peak compression {low['peak_compression_N']:.0f} N: {low['verdict']} "
+                 "(single equivalent extensor on the net hip moment)", loc="right", fontsize=9,
+                 color="0.3")
+    _finish(fig, result, "Low back (hip-level L5/S1 estimate)", path)
+
+
 #: The plots `write_all` writes: file stem -> plot function.
 PLOTS: dict[str, PlotFunction] = {
     "angles": plot_angles,
@@ -315,6 +338,7 @@ PLOTS: dict[str, PlotFunction] = {
     "energy": plot_energy,
     "load_path": plot_load_path,
     "balance": plot_balance,
+    "lowback": plot_lowback,
     "convergence": plot_convergence,
 }
 

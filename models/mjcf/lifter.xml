@@ -21,13 +21,15 @@
   <size memory="1M"/>
   <visual>
     <global offwidth="1280" offheight="720" azimuth="90" elevation="-10"/>
-    <quality shadowsize="2048"/>
+    <quality shadowsize="1024"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0.1 0.1 0.1"/>
   </visual>
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.85 0.88 0.92" rgb2="0.6 0.65 0.72"
+             width="512" height="3072"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.84 0.86" rgb2="0.74 0.76 0.78"
              width="512" height="512" mark="edge" markrgb="0.6 0.62 0.65"/>
-    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>
+    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0"/>
     <material name="skin" rgba="0.85 0.66 0.53 1"/>
     <material name="limb_far" rgba="0.72 0.55 0.44 1"/>
     <material name="shoe" rgba="0.22 0.24 0.3 1"/>
