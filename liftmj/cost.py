@@ -232,7 +232,8 @@ class Problem:
             kinetics=k,
             terms=terms_f,
             violations={name: float(np.max(v)) for name, v in viol.items()},
-            J=float(sum(terms_f.values())),
+            J=float(sum(terms_f.values())) if all(map(np.isfinite, terms_f.values()))
+            else float("inf"),  # as `cost` reports a non-finite J
         )
 
 

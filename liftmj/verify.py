@@ -11,7 +11,9 @@ driven open loop, and compare the simulated joint angles with the plan.
    the plan to rounding (1e-8 rad over the lift); anything larger is a modelling bug.
 2. Continuous (`continuous`): classical RK4 at the timestep on MuJoCo's forward dynamics
    (`mj_forward`), with the continuous-time torques of the plan evaluated at each RK4
-   stage's time. Its error is the integrator's, O(h⁴): it falls 16× when h halves.
+   stage's time, restarted from the plan every `WINDOW_S`. Its error is the integrator's,
+   O(h⁴): it falls about 16× when h halves. The same replay over the whole lift without
+   restarts (`open_loop_*`) shows how the chain's instability amplifies that error.
 3. Strength-limited (`strength_limited`, optional): the discrete replay with each motor
    clipped to the subject's strength S(θ, θ̇) at the simulated state. If the lift needs
    more than the person has, the replay falls behind the plan.
@@ -38,14 +40,20 @@ from liftmj.trajectory import Planner
 DISCRETE_TOLERANCE_RAD = 1e-8
 #: Default timestep of the replays (s); rounded so that the lift is a whole number of steps.
 TIMESTEP_S = 0.0025
+#: Restart interval of the windowed continuous replay (s).
+WINDOW_S = 0.25
+#: An open-loop replay this far from the plan (rad) has diverged (fallen over).
+DIVERGED_RAD = float(np.radians(5.0))
 #: A strength-limited replay this far behind the plan (rad) has run short of strength.
 SHORTFALL_RAD = float(np.radians(1.0))
 
 _OPEN_LOOP_NOTE = (
     "Open-loop replay of a standing chain is unstable (like balancing a broom): tiny "
-    "integration errors early in the lift grow over it, so errors are largest at the end. "
-    "The discrete replay uses torques matched to the integrator and must reproduce the plan "
-    "to rounding; the continuous replay's error shows the integrator's accuracy."
+    "integration errors early in the lift grow over it, so errors are largest at the end, "
+    "and a slow lift can fall over in the replay (open_loop_diverged_at_s) even though the "
+    "plan is exact. The discrete replay uses torques matched to the integrator and must "
+    "reproduce the plan to rounding; the continuous replay, restarted from the plan every "
+    "window_s, shows the integrator's accuracy."
 )
 
 
@@ -54,7 +62,7 @@ class Replay:
     """One forward replay.
 
     Attributes:
-        name: `discrete`, `continuous` or `strength_limited`.
+        name: `discrete`, `continuous`, `open_loop` or `strength_limited`.
         integrator: MuJoCo integrator name (or `RK4 (stage torques)`).
         timestep_s: Step size, s.
         time_s: (n+1,) times, s.
@@ -75,6 +83,11 @@ class Replay:
     def error_rad(self) -> np.ndarray:
         """(n+1, 5) simulated minus planned angle, rad."""
         return self.qpos - self.planned_qpos
+
+    def first_time_beyond(self, limit_rad: float) -> float | None:
+        """First time (s) at which some joint is more than limit_rad off the plan, or None."""
+        beyond = np.flatnonzero(np.abs(self.error_rad).max(axis=1) > limit_rad)
+        return float(self.time_s[beyond[0]]) if beyond.size else None
 
     def summary(self) -> dict[str, Any]:
         """The results.json part of this replay."""
@@ -176,9 +189,20 @@ def replay_discrete(
 
 
 def replay_continuous(
-    model: mujoco.MjModel, planner: Planner, genes: np.ndarray, *, timestep_s: float = TIMESTEP_S
+    model: mujoco.MjModel, planner: Planner, genes: np.ndarray, *,
+    timestep_s: float = TIMESTEP_S, window_s: float | None = WINDOW_S,
 ) -> Replay:
-    """Classical RK4 on `mj_forward` with the plan's continuous torques at each stage."""
+    """Classical RK4 on `mj_forward` with the plan's continuous torques at each stage.
+
+    Args:
+        model: The fixed-foot model with the five motors.
+        planner: The task's trajectory map.
+        genes: The lift's genes.
+        timestep_s: Requested step (rounded to divide the duration).
+        window_s: Restart from the planned state every window_s seconds, so that the
+            error measures the integration over one window rather than the open-loop
+            instability over the whole lift; None replays the whole lift open loop.
+    """
     t, h = _grid(planner, timestep_s)
     stage_t = np.concatenate([t[:-1], t[:-1] + 0.5 * h, t[1:]])
     kin = planner.sample(genes, time_s=stage_t)
@@ -204,7 +228,10 @@ def replay_continuous(
     v = kin.velocity[0].copy()
     qpos = np.empty((n + 1, len(JOINTS)))
     qpos[0] = q
+    restart = n + 1 if window_s is None else max(1, round(window_s / h))
     for k in range(n):
+        if k % restart == 0:
+            q, v = q_all[k].copy(), kin.velocity[k].copy()
         k1q, k1v = v, accel(q, v, tau0[k])
         k2q, k2v = v + 0.5 * h * k1v, accel(q + 0.5 * h * k1q, v + 0.5 * h * k1v, tau_mid[k])
         k3q, k3v = v + 0.5 * h * k2v, accel(q + 0.5 * h * k2q, v + 0.5 * h * k2v, tau_mid[k])
@@ -213,7 +240,8 @@ def replay_continuous(
         v = v + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
         qpos[k + 1] = q
     plan = lmodel.paper_to_qpos(planner.sample(genes, time_s=t).angle)
-    return Replay("continuous", "RK4 (stage torques)", h, t, qpos, plan, tau0)
+    name = "open_loop" if window_s is None else "continuous"
+    return Replay(name, "RK4 (stage torques)", h, t, qpos, plan, tau0)
 
 
 def verify(
@@ -232,25 +260,30 @@ def verify(
     replays = {
         "discrete": replay_discrete(model, planner, genes, timestep_s=timestep_s),
         "continuous": replay_continuous(model, planner, genes, timestep_s=timestep_s),
+        "open_loop": replay_continuous(model, planner, genes, timestep_s=timestep_s,
+                                       window_s=None),
     }
     if strength is not None:
         replays["strength_limited"] = replay_discrete(
             model, planner, genes, timestep_s=timestep_s, strength=strength
         )
-    section: dict[str, Any] = {name: r.summary() for name, r in replays.items()}
+    section: dict[str, Any] = {name: r.summary() for name, r in replays.items()
+                               if name != "open_loop"}
     discrete_ok = bool(section["discrete"]["max_error_rad"] <= DISCRETE_TOLERANCE_RAD)
     section["discrete"]["tolerance_rad"] = DISCRETE_TOLERANCE_RAD
     section["discrete"]["passed"] = discrete_ok
     section["passed"] = discrete_ok
     section["note"] = _OPEN_LOOP_NOTE
+    continuous = section["continuous"]
+    continuous["window_s"] = WINDOW_S
+    open_loop = replays["open_loop"].summary()
+    continuous["open_loop_max_error_deg"] = open_loop["max_error_deg"]
+    continuous["open_loop_diverged_at_s"] = replays["open_loop"].first_time_beyond(DIVERGED_RAD)
     if strength is not None:
         limited = section["strength_limited"]
-        err = np.abs(replays["strength_limited"].error_rad).max(axis=1)
-        behind = np.flatnonzero(err > SHORTFALL_RAD)
-        limited["falls_behind"] = bool(behind.size)
-        limited["first_shortfall_time_s"] = (
-            float(replays["strength_limited"].time_s[behind[0]]) if behind.size else None
-        )
+        shortfall = replays["strength_limited"].first_time_beyond(SHORTFALL_RAD)
+        limited["falls_behind"] = shortfall is not None
+        limited["first_shortfall_time_s"] = shortfall
         limited["note"] = (
             "Motors clipped to the subject's strength at the simulated state. An error of "
             "more than 1 degree means the planned lift needs more than this person has; "

@@ -1,0 +1,172 @@
+"""Tests of ``liftmj.assess``: low back, NIOSH and balance from a lift's time histories.
+
+The hand calculations use only the inverse-dynamics outputs (hip moment, joint points, grip
+position, centre of mass and pressure) and the formulas of REFERENCE §5 / NIOSH 94-110.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from liftmj import anthropometry, assess, ga
+from liftmj.cost import Evaluation, Problem
+from liftmj.solve import Result, solve
+from liftmj.task import JOINTS, Task
+
+TINY = ga.GAConfig.default().replace(population=12, generations=4)
+G = 9.81  # m/s²
+#: Single-equivalent-extensor moment arm (m) and the share of body weight above L5/S1.
+EXTENSOR_ARM_M = 0.05
+UPPER_BODY_FRACTION = 0.536
+#: Hand calculations agree with the library to rounding.
+HAND_RTOL = 1e-9
+#: Slow and fast lifts for the balance check (s).
+SLOW_S, FAST_S = 20.0, 0.6
+#: Quasi-static tolerance (m) on |COP − COM_x| for the 20 s lift. The inertial terms scale as
+#: 1/T² along the same path; at 1.5 s they shift the COP by ~0.17 m, so at 20 s by
+#: ~0.17·(1.5/20)² ≈ 1 mm. 2 mm is twice that and far below the foot length (~25 cm).
+QUASI_STATIC_TOL_M = 0.002
+#: In the fast lift the COP must leave the COM's projection by more than this (m).
+DYNAMIC_MIN_DIFF_M = 0.05
+#: Agreement of the 1/T² scaling of the COP offset between 20 s and 40 s lifts.
+SCALING_RTOL = 0.05
+
+
+@pytest.fixture(scope="module")
+def result(sample_task: Task) -> Result:
+    return solve(sample_task, seed=0, ga_config=TINY)
+
+
+@pytest.fixture(scope="module")
+def assessed(sample_task: Task, result: Result) -> tuple[dict, dict[str, np.ndarray]]:
+    return assess.assess(sample_task, result.report)
+
+
+def _evaluate_initial(task: Task) -> Evaluation:
+    p = Problem(task)
+    return p.evaluate(p.planner.initial_genes())
+
+
+def _inclination(ev: Evaluation) -> np.ndarray:
+    """Trunk angle from vertical (forward positive) from the hip → shoulder line."""
+    hip, shoulder = ev.kinetics.points[:, 2], ev.kinetics.points[:, 3]
+    dx, dz = (shoulder - hip).T
+    return np.arctan2(dx, dz)
+
+
+def test_points_two_and_three_are_hip_and_shoulder(sample_task: Task, result: Result) -> None:
+    ev = result.report
+    body = anthropometry.body(sample_task.subject.mass_kg, sample_task.subject.stature_m)
+    trunk = np.linalg.norm(ev.kinetics.points[:, 3] - ev.kinetics.points[:, 2], axis=1)
+    np.testing.assert_allclose(trunk, body.segments["trunk"].length_m, rtol=1e-9)
+    # Chain geometry: the trunk's inclination is the sum of the leg and hip angles,
+    # (90 − ankle) − (180 − knee) + (180 − hip), in the paper's convention.
+    ankle, knee, hip = np.degrees(ev.angle[:, :3]).T
+    np.testing.assert_allclose(np.degrees(_inclination(ev)), 90 - ankle + knee - hip,
+                               atol=1e-9)
+    np.testing.assert_allclose(assess.trunk_inclination_rad(ev), _inclination(ev), atol=1e-12)
+
+
+def test_lowback_compression_by_hand(sample_task: Task, result: Result,
+                                     assessed: tuple[dict, dict]) -> None:
+    sections, columns = assessed
+    ev = result.report
+    compression = columns["lowback_compression_N"]
+    weight = (UPPER_BODY_FRACTION * sample_task.subject.mass_kg + sample_task.load.mass_kg) * G
+    incl = _inclination(ev)
+    hip_moment = ev.moment[:, JOINTS.index("hip")]
+    # One instant by hand: the peak (a flexed trunk with an extensor moment).
+    i = int(np.argmax(compression))
+    assert hip_moment[i] > 0.0
+    by_hand = max(hip_moment[i], 0.0) / EXTENSOR_ARM_M + weight * math.cos(incl[i])
+    assert compression[i] == pytest.approx(by_hand, rel=HAND_RTOL)
+    # And every instant, including the extensor moment's sign rule.
+    expected = np.maximum(hip_moment, 0.0) / EXTENSOR_ARM_M + weight * np.cos(incl)
+    np.testing.assert_allclose(compression, expected, rtol=HAND_RTOL)
+    np.testing.assert_allclose(columns["lowback_shear_N"], weight * np.sin(incl), rtol=HAND_RTOL,
+                               atol=1e-9)
+    low = sections["lowback"]
+    assert low["peak_compression_N"] == pytest.approx(compression.max(), rel=HAND_RTOL)
+    assert low["peak_shear_N"] == pytest.approx(np.abs(weight * np.sin(incl)).max(), rel=1e-9)
+    peak = low["peak_compression_N"]
+    expected_verdict = ("above maximum permissible limit" if peak >= 6400 else
+                        "above action limit" if peak >= 3400 else "below action limit")
+    assert low["verdict"] == expected_verdict == sections["verdict"]["lowback"]
+
+
+def test_lowback_ignores_a_flexor_moment(sample_task: Task, result: Result) -> None:
+    """A net flexor hip moment (M < 0) adds no extensor force."""
+    ev = result.report
+    flipped = dataclasses.replace(ev, moment=-ev.moment)
+    _, columns = assess.assess(sample_task, flipped)
+    weight = (UPPER_BODY_FRACTION * sample_task.subject.mass_kg + sample_task.load.mass_kg) * G
+    hip_moment = -ev.moment[:, JOINTS.index("hip")]
+    assert np.any(hip_moment < 0)
+    expected = np.maximum(hip_moment, 0.0) / EXTENSOR_ARM_M + weight * np.cos(_inclination(ev))
+    np.testing.assert_allclose(columns["lowback_compression_N"], expected, rtol=HAND_RTOL)
+
+
+def test_niosh_uses_the_grip_at_start_and_end(sample_task: Task, result: Result,
+                                              assessed: tuple[dict, dict]) -> None:
+    sections, _ = assessed
+    grip = result.report.kinetics.load * 100.0  # cm, from the floor below the ankle
+    nio = sections["niosh"]
+    for name, row in (("origin", grip[0]), ("destination", grip[-1])):
+        point = nio[name]
+        assert point["H_cm"] == pytest.approx(abs(row[0]), rel=1e-12)
+        # A hand height below the floor is taken as the floor (NIOSH has no negative V).
+        assert point["V_cm"] == pytest.approx(max(row[1], 0.0), abs=1e-12)
+        assert point["LI"] == pytest.approx(sample_task.load.mass_kg / point["RWL_kg"],
+                                            rel=1e-12)
+        assert point["RWL_kg"] == pytest.approx(
+            23.0 * point["HM"] * point["VM"] * point["DM"] * point["AM"] * point["FM"]
+            * point["CM"], rel=1e-12)
+    assert nio["D_cm"] == pytest.approx(abs(nio["destination"]["V_cm"] - nio["origin"]["V_cm"]))
+    li = max(nio["origin"]["LI"], nio["destination"]["LI"])
+    assert sections["verdict"]["lifting_index"] == pytest.approx(li)
+    assert sections["verdict"]["lifting_index_above_1"] == (li > 1.0)
+    # The lift goes from the floor to about hip height, from far to near.
+    assert nio["destination"]["V_cm"] > nio["origin"]["V_cm"] + 50.0
+    assert nio["origin"]["H_cm"] > nio["destination"]["H_cm"]
+
+
+def test_balance_section_matches_the_margins(sample_task: Task, result: Result,
+                                             assessed: tuple[dict, dict]) -> None:
+    sections, columns = assessed
+    body = anthropometry.body(sample_task.subject.mass_kg, sample_task.subject.stature_m)
+    heel, toe = -body.heel_m, body.toe_m
+    k = result.report.kinetics
+    com_margin = np.minimum(k.com[:, 0] - heel, toe - k.com[:, 0])
+    cop_margin = np.minimum(k.cop_x - heel, toe - k.cop_x)
+    np.testing.assert_allclose(columns["com_margin_m"], com_margin, atol=1e-12)
+    np.testing.assert_allclose(columns["cop_margin_m"], cop_margin, atol=1e-12)
+    bal = sections["balance"]
+    assert bal["min_com_margin_m"] == pytest.approx(com_margin.min(), abs=1e-12)
+    assert bal["com_inside"] == bool(com_margin.min() >= 0)
+    assert bal["cop_inside"] == bool(cop_margin.min() >= 0)
+    assert set(columns) == set(assess.COLUMNS)
+
+
+def test_cop_equals_com_projection_in_a_very_slow_lift(sample_task: Task) -> None:
+    slow = _evaluate_initial(sample_task.replace(duration_s=SLOW_S))
+    offset = np.abs(slow.kinetics.cop_x - slow.kinetics.com[:, 0])
+    assert offset.max() < QUASI_STATIC_TOL_M
+    # The COM itself travels across the foot: the agreement is not trivial.
+    assert np.ptp(slow.kinetics.com[:, 0]) > 10 * QUASI_STATIC_TOL_M
+    # The residual offset is inertial: twice as slow, a quarter of it.
+    slower = _evaluate_initial(sample_task.replace(duration_s=2 * SLOW_S))
+    offset2 = np.abs(slower.kinetics.cop_x - slower.kinetics.com[:, 0])
+    assert offset.max() / offset2.max() == pytest.approx(4.0, rel=SCALING_RTOL)
+
+
+def test_cop_leaves_com_projection_in_a_fast_lift(sample_task: Task) -> None:
+    task = sample_task.replace(duration_s=FAST_S)
+    fast = _evaluate_initial(task)
+    offset = np.abs(fast.kinetics.cop_x - fast.kinetics.com[:, 0])
+    assert offset.max() > DYNAMIC_MIN_DIFF_M
+    sections, _ = assess.assess(task, fast)
+    assert sections["balance"]["cop_inside"] is False

@@ -1,0 +1,251 @@
+"""Tests of ``liftmj.cost``: J = effort + cubic penalties, each term checked independently.
+
+Independent references: trapezoid integrals by ``numpy.trapezoid`` of quantities taken from
+`Problem.evaluate` (angles, moments, strength, centre of mass, joint points); the capsule
+distances are recomputed here from the joint points and the anthropometric radii.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.optimize
+
+from liftmj import anthropometry
+from liftmj.cost import CONSTRAINTS, Problem
+from liftmj.task import JOINTS, Penalties, Task
+
+#: Agreement of the batched and the single-vector cost (batching is per-sample exact).
+BATCH_RTOL = 1e-12
+#: Agreement of a term with its independent re-computation (same rule, other code).
+TERM_RTOL = 1e-9
+#: Integration convergence required by the issue: J(k) within 0.5 % of J(10 k).
+CONVERGENCE_RTOL = 0.005
+#: A gene vector is "effort dominated" if effort is at least this share of J.
+EFFORT_SHARE = 0.9
+#: Evaluations of the fixed-start Powell runs (deterministic).
+POWELL_EVALS = 1500
+POWELL_EVALS_RELAXED = 400
+#: Penetration (m) that counts as "the load runs through the legs" (a fifth of the shank
+#: radius, ~5 cm, and far above the constrained optimum's contact depth).
+THROUGH_LEGS_M = 0.01
+#: Largest penetration (m) accepted at the constrained optimum: the cubic penalty lets the box
+#: touch the thigh by millimetres, never by centimetres.
+CONSTRAINED_CONTACT_M = 0.005
+
+_BARRIERS = (("shank", 0, 1), ("thigh", 1, 2), ("trunk", 2, 3))  # points: ankle..shoulder
+
+
+def _powell(problem: Problem, start: np.ndarray, evals: int) -> np.ndarray:
+    res = scipy.optimize.minimize(
+        problem.cost, start, method="Powell", bounds=problem.bounds,
+        options={"maxfev": evals, "xtol": 1e-4, "ftol": 1e-8},
+    )
+    return res.x
+
+
+def _depth(task: Task, points: np.ndarray) -> np.ndarray:
+    """(k+1, 3) depth of the grip inside shank, thigh, trunk capsules (m; > 0 inside)."""
+    body = anthropometry.body(task.subject.mass_kg, task.subject.stature_m)
+    grip = points[:, -1]
+    out = []
+    for name, i, j in _BARRIERS:
+        a, b = points[:, i], points[:, j]
+        ab = b - a
+        s = np.clip(np.einsum("ti,ti->t", grip - a, ab) / np.einsum("ti,ti->t", ab, ab), 0, 1)
+        dist = np.hypot(*(grip - a - s[:, None] * ab).T)
+        out.append(body.segments[name].radius_m - dist)
+    return np.stack(out, axis=-1)
+
+
+def _cubic_integral(viol: np.ndarray, t: np.ndarray) -> float:
+    """∫ Σ max(0, v)³ dt over the last axis's columns."""
+    return float(np.trapezoid(np.sum(np.maximum(viol, 0.0) ** 3, axis=-1), t))
+
+
+@pytest.fixture(scope="module")
+def problem(sample_task: Task) -> Problem:
+    return Problem(sample_task)
+
+
+@pytest.fixture(scope="module")
+def initial(problem: Problem) -> np.ndarray:
+    return problem.planner.initial_genes()
+
+
+@pytest.fixture(scope="module")
+def optimum(problem: Problem, initial: np.ndarray) -> np.ndarray:
+    """A near-optimal, nearly feasible lift: Powell from the straight-line genes."""
+    return _powell(problem, initial, POWELL_EVALS)
+
+
+@pytest.fixture(scope="module")
+def relaxed(sample_task: Task, optimum: np.ndarray) -> tuple[Problem, np.ndarray]:
+    """The optimum re-optimised without the load-penetration penalty (fixed start)."""
+    task = sample_task.replace(
+        penalties=dataclasses.replace(sample_task.penalties, penetration=0.0))
+    p = Problem(task)
+    return p, _powell(p, optimum, POWELL_EVALS_RELAXED)
+
+
+# -- cost() contract ---------------------------------------------------------------------------
+
+
+def test_batched_cost_equals_single_costs(problem: Problem, initial: np.ndarray) -> None:
+    rng = np.random.default_rng(1)
+    genes = initial + 0.2 * rng.standard_normal((7, problem.n_genes))
+    batched = problem.cost(genes)
+    assert isinstance(batched, np.ndarray) and batched.shape == (7,)
+    single = np.array([problem.cost(g) for g in genes])
+    assert all(isinstance(problem.cost(g), float) for g in genes[:2])
+    np.testing.assert_allclose(batched, single, rtol=BATCH_RTOL)
+    assert len(np.unique(single)) == 7  # the genes matter
+
+
+def test_cost_counts_evaluations(sample_task: Task, initial: np.ndarray) -> None:
+    p = Problem(sample_task)
+    p.cost(initial)
+    p.cost(np.stack([initial] * 5))
+    assert p.evaluations == 6
+
+
+def test_evaluate_j_equals_cost_and_sum_of_terms(problem: Problem, initial: np.ndarray,
+                                                  optimum: np.ndarray) -> None:
+    for genes in (initial, optimum):
+        ev = problem.evaluate(genes)
+        total = ev.J
+        assert set(ev.terms) == {"effort", *CONSTRAINTS}
+        assert total == pytest.approx(problem.cost(genes), rel=BATCH_RTOL)
+        assert total == pytest.approx(sum(ev.terms.values()), rel=BATCH_RTOL)
+        assert all(v >= 0.0 for v in ev.terms.values())
+
+
+def test_mur_effort_is_integral_of_squared_mur(problem: Problem, optimum: np.ndarray) -> None:
+    ev = problem.evaluate(optimum)
+    mur = np.abs(ev.moment) / ev.strength
+    np.testing.assert_allclose(ev.mur, mur, rtol=1e-12)
+    expected = np.trapezoid(np.sum(mur**2, axis=1), ev.time_s)
+    assert ev.terms["effort"] == pytest.approx(expected, rel=TERM_RTOL)
+
+
+def test_moment_objective_is_integral_of_squared_moment(sample_task: Task,
+                                                         optimum: np.ndarray) -> None:
+    p = Problem(sample_task.replace(objective="moment"))
+    ev = p.evaluate(optimum)
+    expected = np.trapezoid(np.sum(ev.moment**2, axis=1), ev.time_s)
+    assert ev.terms["effort"] == pytest.approx(expected, rel=TERM_RTOL)
+    # N²m²s, not the dimensionless MUR²·s of the default objective.
+    assert ev.terms["effort"] > 1e3
+
+
+def test_strength_is_that_of_the_moment_direction(problem: Problem, initial: np.ndarray) -> None:
+    ev = problem.evaluate(initial)
+    positive = ev.moment > 0
+    np.testing.assert_array_equal(ev.strength[positive], ev.strength_positive[positive])
+    np.testing.assert_array_equal(ev.strength[ev.moment < 0], ev.strength_negative[ev.moment < 0])
+    assert np.all(ev.strength > 0)
+
+
+# -- integration convergence -------------------------------------------------------------------
+
+
+def test_optimum_is_effort_dominated(problem: Problem, optimum: np.ndarray) -> None:
+    ev = problem.evaluate(optimum)
+    assert ev.terms["effort"] >= EFFORT_SHARE * ev.J
+    assert ev.J < 0.01 * problem.evaluate(problem.planner.initial_genes()).J
+
+
+@pytest.mark.parametrize("which", ["optimum", "initial"])
+def test_integration_is_converged(sample_task: Task, problem: Problem, which: str,
+                                  request: pytest.FixtureRequest) -> None:
+    genes = request.getfixturevalue(which)
+    fine = Problem(sample_task, samples=10 * sample_task.samples)
+    coarse_J, fine_J = problem.evaluate(genes).J, fine.evaluate(genes).J
+    assert coarse_J == pytest.approx(fine_J, rel=CONVERGENCE_RTOL)
+
+
+# -- penalties: each the cubic of its violation -------------------------------------------------
+
+
+def test_range_penalty_is_cubic_of_range_violation(sample_task: Task, problem: Problem,
+                                                    initial: np.ndarray) -> None:
+    genes = initial.copy()
+    knee = JOINTS.index("knee") * sample_task.basis_size
+    genes[knee:knee + 2] = np.radians(200.0)  # knee range is [0, 180] degrees
+    ev = problem.evaluate(genes)
+    lo, hi = np.radians(np.array([sample_task.ranges_deg[j] for j in JOINTS])).T
+    viol = np.maximum(np.maximum(lo - ev.angle, ev.angle - hi), 0.0)
+    assert viol[:, JOINTS.index("knee")].max() > np.radians(5.0)
+    expected = sample_task.penalties.range * _cubic_integral(viol, ev.time_s)
+    assert ev.terms["range"] == pytest.approx(expected, rel=TERM_RTOL)
+    assert ev.violations["range"] == pytest.approx(viol.max(), rel=TERM_RTOL)
+    # Cubic: doubling the weight doubles the term; the within-range lift pays (almost) nothing.
+    double = Problem(sample_task.replace(penalties=Penalties(range=2 * Penalties().range)))
+    assert double.evaluate(genes).terms["range"] == pytest.approx(2 * ev.terms["range"])
+    assert problem.evaluate(initial).terms["range"] < 1e-20
+
+
+def test_strength_penalty_is_cubic_of_mur_excess(sample_task: Task, problem: Problem,
+                                                  initial: np.ndarray) -> None:
+    ev = problem.evaluate(initial)
+    excess = np.maximum(np.abs(ev.moment) / ev.strength - 1.0, 0.0)
+    assert excess.max() > 0.1  # the straight-line lift is far too strong for this man
+    expected = sample_task.penalties.strength * _cubic_integral(excess, ev.time_s)
+    assert ev.terms["strength"] == pytest.approx(expected, rel=TERM_RTOL)
+    assert ev.violations["strength"] == pytest.approx(excess.max(), rel=TERM_RTOL)
+
+
+def test_balance_penalty_uses_com_against_heel_and_toe(sample_task: Task, problem: Problem,
+                                                        fixed_model, initial: np.ndarray) -> None:
+    # The base of support is the model's heel and toe sites.
+    assert problem.heel_x_m == pytest.approx(fixed_model.site("heel").pos[0], abs=1e-12)
+    assert problem.toe_x_m == pytest.approx(fixed_model.site("toe").pos[0], abs=1e-12)
+    assert problem.heel_x_m < 0.0 < problem.toe_x_m
+    ev = problem.evaluate(initial)
+    x = ev.kinetics.com[:, 0]
+    viol = np.maximum(np.maximum(problem.heel_x_m - x, x - problem.toe_x_m), 0.0)[:, None]
+    assert viol.max() > 0.01  # the straight-line lift leans > 1 cm outside the feet
+    expected = sample_task.penalties.balance * _cubic_integral(viol, ev.time_s)
+    assert ev.terms["balance"] == pytest.approx(expected, rel=TERM_RTOL)
+    assert ev.violations["balance"] == pytest.approx(viol.max(), rel=TERM_RTOL)
+
+
+def test_penetration_penalty_zero_iff_grip_outside_capsules(
+        sample_task: Task, problem: Problem, initial: np.ndarray, optimum: np.ndarray,
+        relaxed: tuple[Problem, np.ndarray]) -> None:
+    arms_forward = initial.copy()
+    s = JOINTS.index("shoulder") * sample_task.basis_size
+    arms_forward[s:s + 2] = np.radians(90.0)  # hands held well in front of the knees
+    cases = {"initial": initial, "optimum": optimum, "relaxed": relaxed[1],
+             "arms forward": arms_forward}
+    inside = {}
+    for name, genes in cases.items():
+        ev = problem.evaluate(genes)
+        depth = _depth(sample_task, ev.kinetics.points)
+        expected = sample_task.penalties.penetration * _cubic_integral(depth, ev.time_s)
+        assert ev.terms["penetration"] == pytest.approx(expected, rel=TERM_RTOL, abs=1e-300)
+        assert (ev.terms["penetration"] > 0) == bool(np.any(depth > 0)), name
+        inside[name] = bool(np.any(depth > 0))
+    assert inside["initial"] and not inside["arms forward"]  # both cases occur
+
+
+def test_without_penetration_penalty_the_load_path_runs_through_the_legs(
+        sample_task: Task, problem: Problem, optimum: np.ndarray,
+        relaxed: tuple[Problem, np.ndarray]) -> None:
+    free_problem, free = relaxed
+    with_depth = _depth(sample_task, problem.evaluate(optimum).kinetics.points)
+    free_ev = free_problem.evaluate(free)
+    free_depth = _depth(sample_task, free_ev.kinetics.points)
+    # Without the constraint the box passes centimetres deep through shank or thigh ...
+    legs = free_depth[:, :2]
+    assert legs.max() > THROUGH_LEGS_M
+    assert free_ev.violations["penetration"] == pytest.approx(free_depth.max(), rel=1e-9)
+    # ... and that is cheaper, so the constraint binds at the constrained optimum,
+    constrained, free_cost = problem.evaluate(optimum).J, free_ev.J
+    assert free_cost < constrained
+    # and under the default cost that path's penalty outweighs what it saves in effort.
+    assert problem.evaluate(free).terms["penetration"] > constrained - free_cost
+    # where the box only touches the legs.
+    assert with_depth.max() < CONSTRAINED_CONTACT_M

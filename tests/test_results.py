@@ -1,0 +1,227 @@
+"""Tests of ``liftmj.results``: the result files as a contract for other tools.
+
+Every check reads the written files back (csv, npz, json, model.xml) and recomputes what they
+claim with independent code: MuJoCo's own `mj_inverse` on the saved model, trapezoid integrals
+of the written powers, the potential energy from the written centre of mass.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from liftmj import assess, ga, results
+from liftmj import model as lm
+from liftmj.solve import Result, solve
+from liftmj.task import JOINTS, Task
+
+TINY = ga.GAConfig.default().replace(population=12, generations=4)
+#: The saved model must reproduce the saved inverse dynamics to this, relative to the peak.
+INVERSE_RTOL = 1e-9
+#: Work integrals recomputed from the csv (written at full precision) agree to rounding.
+WORK_RTOL = 1e-9
+#: Work-energy balance: Σ ∫ M θ̇ dt = ΔE (trapezoid on the fine report grid).
+ENERGY_RTOL = 0.005
+#: The report grid must have at least this many rows per second of lift.
+MIN_ROWS_PER_S = 100
+#: The polynomial coefficients reproduce the written angles (rad), velocities (rad/s) and
+#: accelerations (rad/s²) to these: power-series evaluation in t loses a few digits.
+COEFFICIENT_ATOL = 1e-9
+COEFFICIENT_VEL_ATOL = 1e-7
+COEFFICIENT_ACC_ATOL = 1e-5
+
+
+def _strict_json(text: str) -> dict:
+    def reject(constant: str) -> None:
+        raise ValueError(f"non-standard JSON constant {constant}")
+
+    return json.loads(text, parse_constant=reject)
+
+
+def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    with open(path, newline="", encoding="utf-8") as f:
+        header = next(csv.reader(f))
+    return header, np.loadtxt(path, delimiter=",", skiprows=1)
+
+
+@pytest.fixture(scope="module")
+def result(sample_task: Task) -> Result:
+    return solve(sample_task, seed=0, ga_config=TINY)
+
+
+@pytest.fixture(scope="module")
+def out(result: Result, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("result") / "out"
+    result.write(folder)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def summary(out: Path) -> dict:
+    return _strict_json((out / "results.json").read_text(encoding="utf-8"))
+
+
+@pytest.fixture(scope="module")
+def table(out: Path) -> dict[str, np.ndarray]:
+    header, rows = _read_csv(out / "timeseries.csv")
+    return {name: rows[:, i] for i, name in enumerate(header)}
+
+
+def test_files_are_written(out: Path) -> None:
+    names = {p.name for p in out.iterdir()}
+    assert names == {"results.json", "timeseries.csv", "trajectory.npz", "model.xml"}
+
+
+def test_write_read_round_trip(result: Result, out: Path) -> None:
+    back = Result.read(out)
+    assert back.task == result.task
+    np.testing.assert_array_equal(back.genes, result.genes)
+    j_back, j_orig = back.J, result.J
+    assert j_back == j_orig
+    assert back.terms == result.terms
+    assert back.history == result.history
+    assert (back.evaluations, back.dynamics_samples, back.seed, back.stop_reason) == (
+        result.evaluations, result.dynamics_samples, result.seed, result.stop_reason)
+    assert back.config == result.config
+    np.testing.assert_array_equal(back.report.moment, result.report.moment)
+
+
+def test_non_finite_history_is_strict_json_and_reads_back(result: Result, tmp_path: Path) -> None:
+    first = dataclasses.replace(result.history[0], best=math.inf, mean=math.inf, worst=math.inf,
+                                invalid=TINY.population)
+    odd = dataclasses.replace(result, history=(first, *result.history[1:]))
+    odd.write(tmp_path / "odd")
+    data = _strict_json((tmp_path / "odd" / "results.json").read_text(encoding="utf-8"))
+    assert data["optimizer"]["history"][0]["best"] is None
+    assert Result.read(tmp_path / "odd").history == odd.history
+
+
+def test_read_of_an_incomplete_folder_says_what_is_missing(out: Path, tmp_path: Path) -> None:
+    (tmp_path / "results.json").write_text((out / "results.json").read_text())
+    with pytest.raises(ValueError, match=r"trajectory\.npz"):
+        Result.read(tmp_path)
+
+
+def test_results_json_is_strict_json(summary: dict, result: Result) -> None:
+    for key in ("liftmj_version", "task", "J", "terms", "violations", "optimizer", "samples",
+                "joints", "energy"):
+        assert key in summary
+    assert summary["J"] == result.J
+    assert Task.from_dict(summary["task"]) == result.task
+    assert summary["samples"] == {"cost": result.task.samples,
+                                  "report": len(result.report.time_s) - 1}
+
+
+def test_timeseries_has_exactly_the_documented_columns(out: Path, result: Result) -> None:
+    header, rows = _read_csv(out / "timeseries.csv")
+    assert tuple(header) == results.TIMESERIES_COLUMNS
+    assert rows.shape == (len(result.report.time_s), len(header))
+    assert np.all(np.isfinite(rows))
+
+
+def test_extra_columns_come_after_the_standard_ones(result: Result, tmp_path: Path) -> None:
+    _, columns = assess.assess(result.task, result.report)
+    results.write(result, tmp_path, columns=columns)
+    header, rows = _read_csv(tmp_path / "timeseries.csv")
+    assert tuple(header) == results.TIMESERIES_COLUMNS + assess.COLUMNS
+    np.testing.assert_array_equal(rows[:, -len(assess.COLUMNS):],
+                                  np.column_stack([columns[c] for c in assess.COLUMNS]))
+
+
+def test_timeseries_rate(table: dict[str, np.ndarray], result: Result) -> None:
+    t = table["time_s"]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(result.task.duration_s, abs=1e-12)
+    assert len(t) >= MIN_ROWS_PER_S * result.task.duration_s
+    assert np.all(np.diff(t) > 0)
+
+
+def test_saved_model_reproduces_saved_inverse_dynamics(out: Path) -> None:
+    traj = np.load(out / "trajectory.npz")
+    model = mujoco.MjModel.from_xml_path(str(out / "model.xml"))
+    data = mujoco.MjData(model)
+    assert [model.joint(i).name for i in range(model.njnt)] == list(traj["joint_names"])
+    got = np.empty_like(traj["qfrc_inverse"])
+    for i in range(len(traj["time"])):
+        data.qpos[:], data.qvel[:], data.qacc[:] = traj["qpos"][i], traj["qvel"][i], traj["qacc"][i]
+        mujoco.mj_inverse(model, data)
+        got[i] = data.qfrc_inverse
+    scale = np.abs(traj["qfrc_inverse"]).max()
+    assert scale > 10.0  # N·m: a real lift
+    np.testing.assert_allclose(got, traj["qfrc_inverse"], rtol=0, atol=INVERSE_RTOL * scale)
+
+
+def test_npz_states_match_timeseries_and_coefficients(out: Path,
+                                                      table: dict[str, np.ndarray]) -> None:
+    traj = np.load(out / "trajectory.npz")
+    t = traj["time"]
+    np.testing.assert_array_equal(t, table["time_s"])
+    for i, joint in enumerate(JOINTS):
+        angle = np.radians(table[f"{joint}_angle_deg"])
+        np.testing.assert_allclose(traj["qpos"][:, i], angle - lm.UPRIGHT_RAD[i], atol=1e-12)
+        np.testing.assert_array_equal(traj["qfrc_inverse"][:, i], table[f"{joint}_moment_Nm"])
+        # θ_i(t) = Σ_j a_ij t^j, and its derivatives are the saved velocity and acceleration.
+        a = traj["coefficients"][i]
+        np.testing.assert_allclose(np.polynomial.polynomial.polyval(t, a), angle,
+                                   atol=COEFFICIENT_ATOL)
+        da = np.polynomial.polynomial.polyder(a)
+        np.testing.assert_allclose(np.polynomial.polynomial.polyval(t, da), traj["qvel"][:, i],
+                                   atol=COEFFICIENT_VEL_ATOL)
+        dda = np.polynomial.polynomial.polyder(a, 2)
+        np.testing.assert_allclose(np.polynomial.polynomial.polyval(t, dda), traj["qacc"][:, i],
+                                   atol=COEFFICIENT_ACC_ATOL)
+
+
+def test_joint_power_integrates_to_the_reported_work(summary: dict,
+                                                     table: dict[str, np.ndarray]) -> None:
+    t = table["time_s"]
+    for joint in JOINTS:
+        power = table[f"{joint}_power_W"]
+        omega = np.radians(table[f"{joint}_velocity_deg_s"])
+        np.testing.assert_allclose(power, table[f"{joint}_moment_Nm"] * omega, rtol=1e-9,
+                                   atol=1e-9)
+        work = summary["joints"][joint]
+        positive = np.trapezoid(np.maximum(power, 0.0), t)
+        negative = np.trapezoid(np.minimum(power, 0.0), t)
+        assert work["positive_work_J"] == pytest.approx(positive, rel=WORK_RTOL, abs=1e-12)
+        assert work["negative_work_J"] == pytest.approx(negative, rel=WORK_RTOL, abs=1e-12)
+        assert work["net_work_J"] == pytest.approx(np.trapezoid(power, t), rel=WORK_RTOL,
+                                                   abs=1e-9)
+        assert work["positive_work_J"] >= 0.0 >= work["negative_work_J"]
+
+
+def test_energy_balance(summary: dict, result: Result, table: dict[str, np.ndarray]) -> None:
+    energy = summary["energy"]
+    assert energy["total_change_J"] == pytest.approx(energy["joint_work_J"], rel=ENERGY_RTOL)
+    assert energy["total_change_J"] == pytest.approx(
+        energy["kinetic_change_J"] + energy["potential_change_J"], rel=1e-12)
+    # At rest at both ends: no net kinetic energy change; the potential energy change is the
+    # whole mass (body and load) times g times the rise of the centre of mass.
+    assert abs(energy["kinetic_change_J"]) < 1e-9
+    mass = result.task.subject.mass_kg + result.task.load.mass_kg
+    rise = table["com_z_m"][-1] - table["com_z_m"][0]
+    assert rise > 0.1
+    assert energy["potential_change_J"] == pytest.approx(mass * 9.81 * rise, rel=1e-6)
+
+
+def test_safe_flags_and_peaks_match_the_timeseries(summary: dict,
+                                                   table: dict[str, np.ndarray]) -> None:
+    flags = []
+    for joint in JOINTS:
+        moment = table[f"{joint}_moment_Nm"]
+        strength = table[f"{joint}_strength_Nm"]
+        mur = table[f"{joint}_mur"]
+        np.testing.assert_allclose(mur, np.abs(moment) / strength, rtol=1e-12)
+        row = summary["joints"][joint]
+        assert row["safe"] == bool(np.all(np.abs(moment) < strength))
+        assert row["peak_moment_Nm"] == np.max(np.abs(moment))
+        assert row["peak_mur"] == np.max(mur)
+        flags.append(row["safe"])
+    # This short run is not a feasible lift: both verdicts occur, so the check is not vacuous.
+    assert any(flags) and not all(flags)

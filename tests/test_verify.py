@@ -1,0 +1,166 @@
+"""Tests of ``liftmj.verify``: forward replays of planned lifts in MuJoCo.
+
+Lifts: the sample task after a short GA run (a plan that needs about twice the subject's hip
+strength, MUR ≈ 2), and an easy lift (4 s, no load) whose short-run optimum stays below the
+subject's strength everywhere (MUR < 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from liftmj import ga, verify
+from liftmj import model as lm
+from liftmj.cost import Problem
+from liftmj.solve import Result, solve
+from liftmj.task import JOINTS, Load, Task
+
+TINY = ga.GAConfig.default().replace(population=12, generations=4)
+#: The discrete-exact replay must reproduce the plan to this (rad), as documented.
+DISCRETE_TOL_RAD = 1e-8
+#: Halving the RK4 step must shrink the continuous replay's error at least this much
+#: (O(h⁴) gives 16; 4 is the issue's minimum).
+MIN_HALVING_RATIO = 4.0
+#: A 10 % torque error must be visible far above the tolerance: at least this (rad, ~1°).
+WRONG_TORQUE_MIN_ERROR_RAD = np.radians(1.0)
+#: An easy lift replayed with strength-clipped motors stays this close to the plan (rad);
+#: the clip never acts, so it is the discrete replay to rounding.
+EASY_STRENGTH_TOL_RAD = 1e-8
+
+
+@pytest.fixture(scope="module")
+def problem(sample_task: Task) -> Problem:
+    return Problem(sample_task)
+
+
+@pytest.fixture(scope="module")
+def hard(sample_task: Task) -> Result:
+    return solve(sample_task, seed=0, ga_config=TINY)
+
+
+@pytest.fixture(scope="module")
+def easy_task(sample_task: Task) -> Task:
+    return sample_task.replace(duration_s=4.0, load=Load(mass_kg=0.0))
+
+
+@pytest.fixture(scope="module")
+def easy(easy_task: Task) -> Result:
+    return solve(easy_task, seed=0, ga_config=TINY)
+
+
+@pytest.fixture(scope="module")
+def verified(problem: Problem, hard: Result) -> tuple[dict, dict[str, verify.Replay]]:
+    return verify.verify(problem.model, problem.planner, hard.genes, strength=problem.strength)
+
+
+def _max_error(replay: verify.Replay) -> float:
+    return float(np.abs(replay.error_rad).max())
+
+
+@pytest.mark.parametrize("timestep_s", [verify.TIMESTEP_S, 0.5 * verify.TIMESTEP_S])
+def test_discrete_replay_reproduces_the_plan(problem: Problem, hard: Result,
+                                             timestep_s: float) -> None:
+    replay = verify.replay_discrete(problem.model, problem.planner, hard.genes,
+                                    timestep_s=timestep_s)
+    assert replay.timestep_s == pytest.approx(timestep_s)
+    assert replay.qpos.shape == (round(hard.task.duration_s / timestep_s) + 1, len(JOINTS))
+    # The lift moves a long way (the knee opens by ~175°) and the replay follows it exactly.
+    assert np.ptp(replay.qpos, axis=0).max() > np.radians(90.0)
+    assert _max_error(replay) <= DISCRETE_TOL_RAD
+
+
+def test_planned_qpos_is_the_plan(problem: Problem, hard: Result) -> None:
+    replay = verify.replay_discrete(problem.model, problem.planner, hard.genes)
+    kin = problem.planner.sample(hard.genes, time_s=replay.time_s)
+    np.testing.assert_allclose(lm.qpos_to_paper(replay.planned_qpos),
+                               kin.angle, atol=1e-12)
+
+
+def test_wrong_torque_fails_the_check(problem: Problem, hard: Result) -> None:
+    replay = verify.replay_discrete(problem.model, problem.planner, hard.genes, torque_scale=0.9)
+    assert _max_error(replay) > WRONG_TORQUE_MIN_ERROR_RAD
+    assert _max_error(replay) > 1e6 * DISCRETE_TOL_RAD
+
+
+def test_continuous_error_falls_when_the_step_halves(problem: Problem, hard: Result) -> None:
+    coarse = verify.replay_continuous(problem.model, problem.planner, hard.genes,
+                                      timestep_s=verify.TIMESTEP_S)
+    fine = verify.replay_continuous(problem.model, problem.planner, hard.genes,
+                                    timestep_s=0.5 * verify.TIMESTEP_S)
+    assert _max_error(coarse) > 1e-9  # the RK4 error is measurable, far above rounding
+    assert _max_error(coarse) / _max_error(fine) >= MIN_HALVING_RATIO
+
+
+def test_open_loop_error_of_the_sample_falls_when_the_step_halves(problem: Problem,
+                                                                 hard: Result) -> None:
+    # Over the whole 1.5 s sample the open-loop replay stays near the plan, so its error is
+    # still the integrator's, amplified by the chain's instability.
+    coarse, fine = (verify.replay_continuous(problem.model, problem.planner, hard.genes,
+                                             timestep_s=h, window_s=None)
+                    for h in (verify.TIMESTEP_S, 0.5 * verify.TIMESTEP_S))
+    assert _max_error(coarse) / _max_error(fine) >= MIN_HALVING_RATIO
+
+
+def test_continuous_error_falls_for_a_slow_lift(easy_task: Task, easy: Result) -> None:
+    # Restarted from the plan every window, the error is the integrator's even where the
+    # open-loop replay of the whole (slow) lift falls over.
+    p = Problem(easy_task)
+    coarse = verify.replay_continuous(p.model, p.planner, easy.genes)
+    fine = verify.replay_continuous(p.model, p.planner, easy.genes,
+                                    timestep_s=0.5 * verify.TIMESTEP_S)
+    assert _max_error(coarse) / _max_error(fine) >= MIN_HALVING_RATIO
+    section, _ = verify.verify(p.model, p.planner, easy.genes)
+    assert section["continuous"]["open_loop_diverged_at_s"] is not None
+    assert max(section["continuous"]["max_error_deg"].values()) < 1e-3
+
+
+def test_strength_limited_replay_of_a_too_hard_lift_falls_behind(
+        problem: Problem, hard: Result, verified: tuple[dict, dict]) -> None:
+    assert hard.report.mur.max() > 1.5  # the plan needs more than the subject has
+    section, replays = verified
+    limited = replays["strength_limited"]
+    # The clip is active: the motors deliver less than the discrete-exact torques ask for.
+    assert np.any(np.abs(limited.ctrl) < np.abs(replays["discrete"].ctrl) - 1.0)
+    assert _max_error(limited) > verify.SHORTFALL_RAD
+    s = section["strength_limited"]
+    assert s["falls_behind"] is True
+    assert 0.0 < s["first_shortfall_time_s"] < hard.task.duration_s
+    err = np.abs(limited.error_rad).max(axis=1)
+    first = limited.time_s[np.argmax(err > verify.SHORTFALL_RAD)]
+    assert s["first_shortfall_time_s"] == first
+
+
+def test_strength_limited_replay_of_an_easy_lift_stays_close(easy_task: Task,
+                                                              easy: Result) -> None:
+    assert easy.report.mur.max() < 1.0  # within strength throughout
+    p = Problem(easy_task)
+    section, replays = verify.verify(p.model, p.planner, easy.genes, strength=p.strength)
+    assert _max_error(replays["strength_limited"]) <= EASY_STRENGTH_TOL_RAD
+    assert section["strength_limited"]["falls_behind"] is False
+    assert section["strength_limited"]["first_shortfall_time_s"] is None
+    np.testing.assert_array_equal(replays["strength_limited"].ctrl, replays["discrete"].ctrl)
+
+
+def test_verification_section_has_the_documented_keys(verified: tuple[dict, dict]) -> None:
+    section, replays = verified
+    assert section["passed"] is True
+    assert section["discrete"]["passed"] is True
+    assert section["discrete"]["tolerance_rad"] == DISCRETE_TOL_RAD
+    assert isinstance(section["note"], str) and section["note"]
+    for name in ("discrete", "continuous", "strength_limited"):
+        part = section[name]
+        assert isinstance(part["integrator"], str) and part["integrator"]
+        assert part["timestep_s"] == pytest.approx(verify.TIMESTEP_S)
+        # The lift is a whole number of steps.
+        steps = Task.sample().duration_s / part["timestep_s"]
+        assert steps == pytest.approx(round(steps), abs=1e-9)
+        assert set(part["max_error_deg"]) == set(JOINTS)
+        err = np.abs(replays[name].error_rad)
+        for i, joint in enumerate(JOINTS):
+            assert part["max_error_deg"][joint] == pytest.approx(np.degrees(err[:, i].max()))
+        assert part["max_error_rad"] == pytest.approx(err.max())
+        assert part["worst_joint"] in JOINTS
+    assert section["discrete"]["integrator"] == "Euler"
+    assert "RK4" in section["continuous"]["integrator"]
+
