@@ -4,4 +4,5 @@ import sys
 
 from liftmj.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # not when a spawned batch worker re-imports this module
+    sys.exit(main())

@@ -2,9 +2,10 @@
 
 Commands: `lift` (one lift, from flags, a case file or the paper's nine questions),
 `batch` (a plan of cases on a process pool or a Dask cluster), `verify` and `render` (on a
-saved result folder), `model` (write the scaled MJCF). Bad input gets one line on stderr
-naming the field, the value and what is accepted, and exit status 2; `--debug` shows the
-traceback.
+saved result folder), `model` (write the scaled MJCF), `measure` (analyse a recorded lift,
+optionally against a prediction) and `compare` (a measured and a predicted result folder).
+Bad input gets one line on stderr naming the field, the value and what is accepted, and
+exit status 2; `--debug` shows the traceback.
 """
 
 from __future__ import annotations
@@ -35,9 +36,12 @@ def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
+        w = h = -1
+    if w < 16 or h < 16 or w % 2 or h % 2:
         raise argparse.ArgumentTypeError(
-            f"--size = {text!r} is invalid: expected WIDTHxHEIGHT in pixels, e.g. 1280x720"
-        ) from None
+            f"size = {text} is invalid: expected WIDTHxHEIGHT in pixels, both even and at "
+            "least 16 (H.264 needs even sizes), e.g. 1280x720"
+        )
     return w, h
 
 
@@ -59,13 +63,13 @@ def _add_task_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--age", type=float, metavar="YEARS", help="subject age, years")
     g.add_argument("--gender", metavar="male|female", help="subject gender")
     g.add_argument("--load", type=float, metavar="KG", help="load mass, kg")
-    g.add_argument("--box", type=float, nargs=2, metavar=("DEPTH_M", "HEIGHT_M"),
+    g.add_argument("--box", type=float, nargs="+", metavar="M",
                    help="load box sagittal depth and height, m")
     g.add_argument("--duration", type=float, metavar="S", help="lift duration, s")
-    g.add_argument("--start", type=float, nargs=5, metavar=("A", "K", "H", "S", "E"),
-                   help="start angles ankle knee hip shoulder elbow, degrees (paper convention)")
-    g.add_argument("--end", type=float, nargs=5, metavar=("A", "K", "H", "S", "E"),
-                   help="end angles, degrees (paper convention)")
+    g.add_argument("--start", type=float, nargs="+", metavar="DEG",
+                   help="5 start angles ankle knee hip shoulder elbow, degrees (paper convention)")
+    g.add_argument("--end", type=float, nargs="+", metavar="DEG",
+                   help="5 end angles ankle knee hip shoulder elbow, degrees (paper convention)")
     g.add_argument("--strength", metavar="dynamic|static", help="strength type")
     g.add_argument("--objective", metavar="mur|moment",
                    help="mur: ∫Σ(M/S)² dt (the paper's); moment: ∫ΣM² dt (N²·m²·s)")
@@ -74,7 +78,7 @@ def _add_task_flags(p: argparse.ArgumentParser) -> None:
                    help="trajectory family (poly: polynomial through interior angle knots)")
     g.add_argument("--basis-size", type=int, metavar="N",
                    help="free trajectory parameters per joint (2 = the paper's 7th order)")
-    g.add_argument("--free-end-acceleration", action="store_true", default=None,
+    g.add_argument("--free-end-acceleration", action=argparse.BooleanOptionalAction,
                    help="do not fix start/end angular accelerations")
     g.add_argument("--frequency", type=float, metavar="PER_MIN",
                    help="NIOSH lifting frequency, lifts/min")
@@ -128,10 +132,41 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--fps", type=_positive_int, default=30, help="video frames per second")
     render.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH",
                         help="video size in pixels (default 1280x720)")
+    _add_measure_parsers(sub)
     model = sub.add_parser("model", help="write the scaled MJCF model of a subject and load")
     _add_task_flags(model)
     model.add_argument("--out", metavar="model.xml", default="model.xml", help="output file")
     return parser
+
+
+def _add_measure_parsers(sub: Any) -> None:
+    measure = sub.add_parser("measure", help="analyse recorded lifts (CSV or OpenSim .mot/.sto)")
+    measure.add_argument("file", metavar="FILE",
+                         help="CSV (time_s, ankle_deg, knee_deg, hip_deg, shoulder_deg, "
+                              "elbow_deg) or OpenSim .mot/.sto")
+    _add_task_flags(measure)
+    _add_run_flags(measure)
+    g = measure.add_argument_group("recording (see docs/measured.md)")
+    g.add_argument("--cutoff", type=float, default=4.0, metavar="HZ",
+                   help="Butterworth low-pass cutoff (default 4)")
+    g.add_argument("--prominence", type=float, default=30.0, metavar="DEG",
+                   help="least rise of knee + hip that is a lift (default 30)")
+    g.add_argument("--onset", type=float, default=0.05, metavar="FRACTION",
+                   help="a lift starts and ends at this fraction of its peak rate (default 0.05)")
+    g.add_argument("--keep", type=_positive_int, default=3, metavar="N",
+                   help="lifts averaged, from the middle of the recording (default 3)")
+    g.add_argument("--knee-flexion", default="auto", choices=("auto", "negative", "positive"),
+                   help="OpenSim knee_angle sign in flexion: negative (gait2392), positive "
+                        "(Rajagopal) or auto (default)")
+    g.add_argument("--predict", action="store_true",
+                   help="also predict the measured task and compare (DIR/measured, "
+                        "DIR/predicted, DIR/comparison.json)")
+    measure.add_argument("--out", metavar="DIR", help="output folder (default renders/measured)")
+    compare = sub.add_parser("compare", help="compare a measured and a predicted result folder")
+    compare.add_argument("measured", metavar="MEASURED")
+    compare.add_argument("predicted", metavar="PREDICTED")
+    compare.add_argument("--out", metavar="DIR", default="renders/compare",
+                         help="folder for comparison.json and the plots (default renders/compare)")
 
 
 def task_from_args(args: argparse.Namespace) -> Any:
@@ -153,6 +188,8 @@ def task_from_args(args: argparse.Namespace) -> Any:
         ("niosh", "duration_h"): args.work_duration, ("niosh", "coupling"): args.coupling,
     }
     if args.box is not None:
+        if len(args.box) != 2:
+            raise ValueError(f"--box = {args.box} is invalid: expected DEPTH_M HEIGHT_M")
         flags[("load", "depth_m")], flags[("load", "height_m")] = args.box
     for (table, key), value in flags.items():
         if value is not None:
@@ -218,7 +255,7 @@ def cmd_lift(args: argparse.Namespace) -> int:
     from liftmj import pipeline, prompts, summary
 
     if args.interactive:
-        task = _checked(lambda: prompts.ask_task(sys.stdin, sys.stdout))
+        task = _checked(lambda: prompts.ask_task(sys.stdin, sys.stdout, task_from_args(args)))
     else:
         task = _checked(lambda: task_from_args(args))
     ga_config = _checked(lambda: _ga_config(args))
@@ -292,8 +329,59 @@ def cmd_model(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_measure(args: argparse.Namespace) -> int:
+    from liftmj import compare, measured, pipeline, summary
+
+    for flag in ("duration", "start", "end", "samples"):
+        if getattr(args, flag) is not None:
+            raise UsageError(f"--{flag} is taken from the recording in `liftmj measure`; "
+                             "leave it out")
+    template = _checked(lambda: task_from_args(args))
+    processing = _checked(lambda: measured.Processing(
+        cutoff_hz=args.cutoff, prominence_deg=args.prominence, onset=args.onset,
+        keep=args.keep))
+    outputs = _checked(lambda: _outputs(args))
+    ga_config = _checked(lambda: _ga_config(args))
+    recording = _checked(lambda: measured.read(args.file, knee_flexion=args.knee_flexion))
+    found = _checked(lambda: measured.analyse(recording, template, processing=processing))
+    out = Path(args.out or "renders/measured")
+
+    def log(message: str) -> None:
+        print(message, file=sys.stderr)
+
+    for joint, change in found.widened.items():
+        log(f"liftmj: note: {joint} range widened from {change['from']} to {change['to']} deg "
+            "to admit the measured angles")
+    if not args.predict:
+        data = pipeline.write_outputs(found.result, out, outputs=outputs, log=log,
+                                      sections={"measured": found.section()})
+        if not args.quiet:
+            print(summary.table(data))
+            print(f"outputs: {out}/")
+        return EXIT_OK
+    bar = _Progress(ga_config.generations, "GA", enabled=not args.quiet)
+    data = compare.measure_and_predict(found, out, samples=template.samples, seed=args.seed,
+                                       ga_config=ga_config, outputs=outputs, log=log,
+                                       progress=lambda g, j: bar(g, f"best J {j:.5g}"))
+    bar.close()
+    if not args.quiet:
+        print(compare.table(data))
+        print(f"outputs: {out}/ (measured/, predicted/, comparison.json)")
+    return EXIT_OK
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from liftmj import compare, results
+
+    measured = _checked(lambda: results.read(args.measured))
+    predicted = _checked(lambda: results.read(args.predicted))
+    print(compare.table(compare.write(measured, predicted, args.out)))
+    print(f"outputs: {args.out}/")
+    return EXIT_OK
+
+
 _COMMANDS = {"lift": cmd_lift, "batch": cmd_batch, "verify": cmd_verify, "render": cmd_render,
-             "model": cmd_model}
+             "model": cmd_model, "measure": cmd_measure, "compare": cmd_compare}
 
 
 def _check_gl_environment() -> None:
@@ -317,13 +405,14 @@ def _check_gl_environment() -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    debug = "--debug" in argv
+    debug = "--debug" in argv  # accepted anywhere on the line
+    argv = [a for a in argv if a != "--debug"]
     try:
         _check_gl_environment()
         args = build_parser().parse_args(argv)
         if args.command is None:
-            raise UsageError("liftmj: a command is needed: lift, batch, verify, render or model "
-                             "(see liftmj --help)")
+            raise UsageError("liftmj: a command is needed: lift, batch, verify, render, model, "
+                             "measure or compare (see liftmj --help)")
         return _COMMANDS[args.command](args)
     except UsageError as e:
         if debug:

@@ -64,6 +64,9 @@ def atomic_folder(out_dir: str | os.PathLike[str]) -> Iterator[Path]:
     out = Path(out_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)  # mkdtemp makes it owner-only; a result folder is shared
     try:
         yield tmp
     except BaseException:
@@ -110,33 +113,59 @@ def render_outputs(out_dir: Path, qpos_time: tuple[np.ndarray, np.ndarray], task
             "render_fps": stats.fps_rendered, "duration_s": float(t_frames[-1])}
 
 
+def _write_plots(result: Result, out_dir: Path) -> None:
+    """Every plot; a measured motion has no optimiser, so no convergence plot."""
+    from liftmj import plots
+
+    if result.source != "measured":
+        plots.write_all(result, out_dir)
+        return
+    for name, plot in plots.PLOTS.items():
+        if name != "convergence":
+            plot(result, out_dir / f"{name}.png")
+
+
 def write_outputs(
     result: Result, out_dir: str | os.PathLike[str], *, outputs: Outputs = Outputs(),
-    log: Log = lambda _: None,
+    log: Log = lambda _: None, sections: dict[str, Any] | None = None,
+    nthread: int | None = None,
 ) -> dict[str, Any]:
-    """Verify and assess a solved lift and write every output to out_dir (atomically).
+    """Verify and assess a lift and write every output to out_dir (atomically).
+
+    A measured motion (`result.source == "measured"`) is not replayed: the forward replays
+    check a plan's torques against its own model, and a measured motion has no plan. Its
+    video shows the measured states.
+
+    Args:
+        result: The lift.
+        out_dir: Output folder (replaced when complete).
+        outputs: Which outputs to write.
+        log: Receives one-line notes (e.g. why no video was drawn).
+        sections: Further results.json sections (e.g. `measured`).
+        nthread: Threads of the batched dynamics (default all CPUs).
 
     Returns:
         The content of results.json.
     """
-    problem = Problem(result.task)
-    strength = problem.strength if outputs.strength_limited else None
-    section, replays = verify.verify(problem.model, problem.planner, result.genes,
-                                     strength=strength)
-    sections, columns = assess.assess(result.task, result.report)
-    sections["verification"] = section
+    assessed, columns = assess.assess(result.task, result.report)
+    replays: dict[str, verify.Replay] = {}
+    if result.source == "measured":
+        motion = (result.report.time_s, lmodel.paper_to_qpos(result.report.angle))
+    else:
+        problem = Problem(result.task, nthread=nthread)
+        strength = problem.strength if outputs.strength_limited else None
+        assessed["verification"], replays = verify.verify(
+            problem.model, problem.planner, result.genes, strength=strength)
+        motion = (replays["discrete"].time_s, replays["discrete"].qpos)
+    sections = assessed | (sections or {})
     with atomic_folder(out_dir) as tmp:
         start = time.perf_counter()
         results.write(result, tmp, sections=sections, arrays=_replay_arrays(replays),
                       columns=columns)
         if outputs.plots:
-            from liftmj import plots
-
-            plots.write_all(result, tmp)
+            _write_plots(result, tmp)
         if outputs.video:
-            disc = replays["discrete"]
-            sections["render"] = render_outputs(tmp, (disc.time_s, disc.qpos), result.task,
-                                                outputs, log)
+            sections["render"] = render_outputs(tmp, motion, result.task, outputs, log)
             data = json.loads((tmp / "results.json").read_text(encoding="utf-8"))
             data["render"] = sections["render"]
             data["outputs_wall_s"] = time.perf_counter() - start
@@ -161,7 +190,7 @@ def run(
     `nthread` sets the threads of the batched dynamics (default all CPUs).
     """
     result = solve(task, seed=seed, ga_config=ga_config, progress=progress, nthread=nthread)
-    return write_outputs(result, out_dir, outputs=outputs, log=log)
+    return write_outputs(result, out_dir, outputs=outputs, log=log, nthread=nthread)
 
 
 def reverify(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
@@ -174,9 +203,17 @@ def reverify(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
 
     out = Path(out_dir)
     result = Result.read(out)
+    if result.source == "measured":
+        raise ValueError(f"result folder {os.fspath(out)!r} holds a measured motion: the "
+                         "forward replays check predicted lifts only")
+    if not (out / "model.xml").is_file():
+        raise ValueError(f"result folder {os.fspath(out)!r} is incomplete: model.xml is missing")
     model = mujoco.MjModel.from_xml_path(str(out / "model.xml"))
     problem = Problem(result.task)
     section, _ = verify.verify(model, problem.planner, result.genes, strength=problem.strength)
+    saved = verify.check_saved(model, np.load(out / "trajectory.npz"), result.report)
+    section["saved_files"] = saved
+    section["passed"] = bool(section["passed"] and saved["passed"])
     return section
 
 
@@ -184,13 +221,16 @@ def rerender(
     out_dir: str | os.PathLike[str], *, fps: int = 30, size: tuple[int, int] = (1280, 720),
     log: Log = lambda _: None,
 ) -> dict[str, Any]:
-    """Re-render `lift.mp4` and `stroboscope.png` from a saved result's discrete replay."""
+    """Re-render `lift.mp4` and `stroboscope.png` from a saved result's discrete replay (of a
+    measured motion: its states)."""
     out = Path(out_dir)
     outputs = Outputs(fps=fps, size=size)
     try:
-        task = Task.from_dict(json.loads((out / "results.json").read_text("utf-8"))["task"])
+        data = json.loads((out / "results.json").read_text("utf-8"))
+        task = Task.from_dict(data["task"])
         npz = np.load(out / "trajectory.npz")
-        replay = (npz["replay_discrete_time"], npz["replay_discrete_qpos"])
+        prefix = "" if data.get("source") == "measured" else "replay_discrete_"
+        replay = (npz[f"{prefix}time"], npz[f"{prefix}qpos"])
     except (FileNotFoundError, KeyError) as e:
         raise ValueError(
             f"result folder {os.fspath(out)!r} is incomplete ({e}); write it with `liftmj lift`"

@@ -6,6 +6,8 @@ answer is re-asked with the reason. Answers may come from a pipe, one per line.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import re
 from collections.abc import Callable
 from typing import Any, TextIO
@@ -34,27 +36,28 @@ def _word(text: str) -> str:
     return text.strip().lower()
 
 
-# (question as in the paper, parser, how to check the value alone, default from the sample)
-_SAMPLE = Task.sample()
-QUESTIONS: tuple[tuple[str, str, Callable[[str], Any], Callable[[Any], object], Any], ...] = (
+# (key, question as in the paper, parser, check of the value alone on the base task, default)
+Question = tuple[str, str, Callable[[str], Any], Callable[[Task, Any], object],
+                 Callable[[Task], Any]]
+QUESTIONS: tuple[Question, ...] = (
     ("mass_kg", "Enter the mass of the person [kg]", _number,
-     lambda v: Subject(mass_kg=v), _SAMPLE.subject.mass_kg),
+     lambda b, v: Subject(mass_kg=v), lambda b: b.subject.mass_kg),
     ("stature_m", "Enter the height of the person [m]", _number,
-     lambda v: Subject(stature_m=v), _SAMPLE.subject.stature_m),
+     lambda b, v: Subject(stature_m=v), lambda b: b.subject.stature_m),
     ("load_kg", "Enter the mass of the load to be lifted [kg]", _number,
-     lambda v: Load(mass_kg=v), _SAMPLE.load.mass_kg),
+     lambda b, v: Load(mass_kg=v), lambda b: b.load.mass_kg),
     ("age_years", "Enter the age of the person [years]", _number,
-     lambda v: Subject(age_years=v), _SAMPLE.subject.age_years),
+     lambda b, v: Subject(age_years=v), lambda b: b.subject.age_years),
     ("gender", "Enter the gender of the person [male or female]", _word,
-     lambda v: Subject(gender=v), _SAMPLE.subject.gender),
+     lambda b, v: Subject(gender=v), lambda b: b.subject.gender),
     ("duration_s", "Enter the duration of the lift [sec]", _number,
-     lambda v: _SAMPLE.replace(duration_s=v), _SAMPLE.duration_s),
+     lambda b, v: b.replace(duration_s=v), lambda b: b.duration_s),
     ("start_deg", "Enter the initial angular positions of the body segments [deg]", _angles,
-     lambda v: _SAMPLE.replace(start_deg=v), list(_SAMPLE.start_deg)),
+     lambda b, v: b.replace(start_deg=v), lambda b: list(b.start_deg)),
     ("end_deg", "Enter the final angular positions of the body segments [deg]", _angles,
-     lambda v: _SAMPLE.replace(end_deg=v), list(_SAMPLE.end_deg)),
+     lambda b, v: b.replace(end_deg=v), lambda b: list(b.end_deg)),
     ("strength", "Enter the choice of the strength type [static or dynamic]", _word,
-     lambda v: _SAMPLE.replace(strength=v), _SAMPLE.strength),
+     lambda b, v: b.replace(strength=v), lambda b: b.strength),
 )
 
 
@@ -66,6 +69,7 @@ def _show(value: Any) -> str:
 
 def _ask(stdin: TextIO, stdout: TextIO, question: str, parse: Callable[[str], Any],
          check: Callable[[Any], object], default: Any) -> Any:
+    """Ask until the answer parses and passes `check`; an empty answer takes the default."""
     while True:
         stdout.write(f"{question} (default {_show(default)}): ")
         stdout.flush()
@@ -84,16 +88,23 @@ def _ask(stdin: TextIO, stdout: TextIO, question: str, parse: Callable[[str], An
         return value
 
 
-def ask_task(stdin: TextIO, stdout: TextIO) -> Task:
-    """Ask the nine questions and build the task (the rest of it is the sample's)."""
-    answers = {key: _ask(stdin, stdout, q, parse, check, default)
+def ask_task(stdin: TextIO, stdout: TextIO, base: Task | None = None) -> Task:
+    """Ask the nine questions; defaults and the rest of the task come from `base`.
+
+    Args:
+        stdin: Where answers come from, one per line.
+        stdout: Where questions go.
+        base: The task whose values are the defaults (the paper's sample if None).
+    """
+    base = base or Task.sample()
+    answers = {key: _ask(stdin, stdout, q, parse, functools.partial(check, base), default(base))
                for key, q, parse, check, default in QUESTIONS}
-    # Each answer was checked alone against the sample's other fields; the angles only
-    # depend on the joint ranges, so the combination is valid too.
-    return _SAMPLE.replace(
+    # Each answer was checked alone against the base task; the angles only depend on the
+    # joint ranges, so the combination is valid too.
+    return base.replace(
         subject=Subject(answers["mass_kg"], answers["stature_m"], answers["age_years"],
                         answers["gender"]),
-        load=Load(mass_kg=answers["load_kg"]),
+        load=dataclasses.replace(base.load, mass_kg=answers["load_kg"]),
         duration_s=answers["duration_s"],
         start_deg=answers["start_deg"], end_deg=answers["end_deg"],
         strength=answers["strength"],

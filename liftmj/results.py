@@ -2,17 +2,20 @@
 
 `write(result, out_dir)` writes
 
-- `results.json`: liftmj version, the task, J with its terms and violations, the
-  optimiser's settings and counts, per-joint peaks, safety and work, and energy;
+- `results.json`: liftmj version, `source` (`predicted` or `measured`), the task, J with
+  its terms and violations, the optimiser's settings and counts (for a measured motion:
+  settings and seed null, no generations), per-joint peaks, safety and work, and energy;
 - `timeseries.csv`: the optimum on the report grid, columns `TIMESERIES_COLUMNS`
   (world frame: x forward, z up, origin on the floor below the ankle; positive moments act
   to increase the paper's angle);
 - `trajectory.npz`: `time`, `qpos`, `qvel`, `qacc`, `qfrc_inverse` in the MuJoCo
   coordinates of `model.xml`, `joint_names`, `genes`, `coefficients` (the polynomial
-  coefficients a_ij of θ_i(t) = Σ_j a_ij t^j, rad, t in s);
+  coefficients a_ij of θ_i(t) = Σ_j a_ij t^j, rad, t in s; a measured motion has no genes
+  and (5, 0) coefficients: its states are the measured ones);
 - `model.xml`: the scaled model; `mj_inverse` on the npz states reproduces `qfrc_inverse`.
 
-`read(out_dir)` loads a folder back into a `Result`, re-evaluating the saved genes.
+`read(out_dir)` loads a folder back into a `Result`, re-evaluating the saved genes (or, for
+a measured motion, the saved states).
 """
 
 from __future__ import annotations
@@ -28,12 +31,13 @@ import mujoco
 import numpy as np
 
 import liftmj
-from liftmj import ga
+from liftmj import ga, measured
 from liftmj import model as lmodel
 from liftmj.cost import Evaluation, Problem
 from liftmj.dynamics import energies
 from liftmj.solve import Result, report_problem
 from liftmj.task import JOINTS, Task
+from liftmj.trajectory import Planner, Samples
 
 _JOINT_COLUMNS = ("angle_deg", "velocity_deg_s", "acceleration_deg_s2", "moment_Nm",
                   "strength_Nm", "mur", "power_W")
@@ -97,16 +101,18 @@ def _json_ready(value: Any) -> Any:
 def summary(result: Result, model: mujoco.MjModel) -> dict[str, Any]:
     """The content of results.json (without sections added by later stages)."""
     ev = result.report
+    config = None if result.config is None else dataclasses.asdict(result.config)
     return _json_ready({
         "liftmj_version": liftmj.__version__,
+        "source": result.source,
         "task": result.task.to_dict(),
         "J": result.J,
         "terms": result.terms,
         "violations": result.violations,
         "optimizer": {
-            "settings": dataclasses.asdict(result.config),
-            "seed": result.seed,
-            "generations": len(result.history) - 1,
+            "settings": config,
+            "seed": None if config is None else result.seed,
+            "generations": max(len(result.history) - 1, 0),
             "stop_reason": result.stop_reason,
             "evaluations": result.evaluations,
             "dynamics_samples": result.dynamics_samples,
@@ -163,12 +169,13 @@ def write(
     model = mujoco.MjModel.from_xml_path(str(out / "model.xml"))
     ev = result.report
     qpos = lmodel.paper_to_qpos(ev.angle)
-    planner = report_problem(result.task).planner
+    coefficients = (np.zeros((len(JOINTS), 0)) if result.source == "measured"
+                    else Planner(result.task).coefficients(result.genes))
     np.savez(
         out / "trajectory.npz",
         time=ev.time_s, qpos=qpos, qvel=ev.velocity, qacc=ev.acceleration,
         qfrc_inverse=ev.moment, joint_names=np.array(JOINTS), genes=result.genes,
-        coefficients=planner.coefficients(result.genes), **(arrays or {}),
+        coefficients=coefficients, **(arrays or {}),
     )
     extra = columns or {}
     table = timeseries(ev)
@@ -180,18 +187,25 @@ def write(
 
 
 def read(out_dir: str | os.PathLike[str]) -> Result:
-    """Load a result folder back (the optimum is re-evaluated from the saved genes)."""
+    """Load a result folder back (re-evaluated from the saved genes, or measured states)."""
     out = Path(out_dir)
     try:
         data = json.loads((out / "results.json").read_text(encoding="utf-8"))
-        genes = np.load(out / "trajectory.npz")["genes"]
+        npz = np.load(out / "trajectory.npz")
     except FileNotFoundError as e:
         raise ValueError(
             f"result folder {os.fspath(out)!r} is incomplete: {Path(e.filename).name} is "
             "missing; run `liftmj lift --out DIR` to write one"
         ) from None
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError) as e:
+        raise ValueError(f"result folder {os.fspath(out)!r} holds a damaged file: {e}; "
+                         "write it again with `liftmj lift --out DIR`") from None
     task = Task.from_dict(data["task"])
     opt = data["optimizer"]
+    if data.get("source") == "measured":
+        kin = Samples(npz["time"], lmodel.qpos_to_paper(npz["qpos"]), npz["qvel"], npz["qacc"])
+        return measured.result(task, kin, wall_s=opt["wall_s"])
+    genes = npz["genes"]
     history = tuple(
         ga.Generation(**{k: (np.inf if v is None else v) for k, v in g.items()})
         for g in opt["history"]

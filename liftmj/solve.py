@@ -37,9 +37,12 @@ class Result:
         dynamics_samples: Inverse-dynamics states evaluated in all.
         wall_s: Wall time of the optimisation, s.
         seed: Seed of the random generator.
-        config: GA settings.
-        stop_reason: Why the GA stopped (`generations`, `stalled` or `target`).
-        report: The optimum evaluated on the report grid (REPORT_RATE_HZ rows per second).
+        config: GA settings (None for a measured motion).
+        stop_reason: Why the GA stopped (`generations`, `stalled` or `target`), or `measured`.
+        report: The optimum evaluated on the report grid (REPORT_RATE_HZ rows per second);
+            for a measured motion, the measured samples themselves.
+        source: `predicted` (solved by the GA) or `measured` (`liftmj.measured`: no GA, empty
+            genes and history, the angles kept in `report`).
     """
 
     task: Task
@@ -52,9 +55,10 @@ class Result:
     dynamics_samples: int
     wall_s: float
     seed: int
-    config: ga.GAConfig
+    config: ga.GAConfig | None
     stop_reason: str
     report: Evaluation
+    source: str = "predicted"
 
     def write(self, out_dir: str) -> None:
         """Write the result files (see `liftmj.results`)."""
@@ -70,10 +74,10 @@ class Result:
         return results.read(out_dir)
 
 
-def report_problem(task: Task) -> Problem:
+def report_problem(task: Task, *, nthread: int | None = None) -> Problem:
     """The task's problem on the fine report grid (≥ REPORT_RATE_HZ samples per second)."""
     samples = max(task.samples, math.ceil(REPORT_RATE_HZ * task.duration_s))
-    return Problem(task, samples=samples)
+    return Problem(task, samples=samples, nthread=nthread)
 
 
 def solve(
@@ -118,5 +122,5 @@ def solve(
         seed=seed,
         config=config,
         stop_reason=out.stop_reason,
-        report=report_problem(task).evaluate(out.x),
+        report=report_problem(task, nthread=nthread).evaluate(out.x),
     )

@@ -21,6 +21,11 @@ def verification(section: dict[str, Any]) -> str:
         worst = max(part["max_error_deg"].values())
         lines.append(f"  {name:<17} {part['integrator']:<20} h = {part['timestep_s'] * 1e3:.2f} ms"
                      f"   max angle error {worst:.3g} deg ({part['worst_joint']})")
+    if "saved_files" in section:
+        saved = section["saved_files"]
+        lines.append(f"  saved files       moments vs model.xml {saved['moment_mismatch_rel']:.2g} "
+                     f"(relative), angles vs genes {saved['angle_mismatch_rad']:.2g} rad: "
+                     + ("consistent" if saved["passed"] else "INCONSISTENT"))
     verdict = "passed" if section["passed"] else "FAILED"
     return "verification: " + verdict + "\n" + "\n".join(lines)
 

@@ -403,7 +403,10 @@ class Task:
             raise _fail("case file", os.fspath(path), "an existing TOML file") from None
         except tomllib.TOMLDecodeError as e:
             raise ValueError(f"case file {os.fspath(path)!r} is not valid TOML: {e}") from None
-        return cls.from_dict(data)
+        try:
+            return cls.from_dict(data)
+        except ValueError as e:
+            raise ValueError(f"{os.fspath(path)}: {e}") from None
 
 
 _LIFT_KEYS = ("duration_s", "start_deg", "end_deg", "start_velocity_deg_s", "end_velocity_deg_s",

@@ -38,6 +38,8 @@ from liftmj.trajectory import Planner
 
 #: The discrete replay must reproduce the plan to this (rad).
 DISCRETE_TOLERANCE_RAD = 1e-8
+#: Saved moments and angles must match a recomputation to this (relative; rad).
+SAVED_TOLERANCE = 1e-9
 #: Default timestep of the replays (s); rounded so that the lift is a whole number of steps.
 TIMESTEP_S = 0.0025
 #: Restart interval of the windowed continuous replay (s).
@@ -242,6 +244,34 @@ def replay_continuous(
     plan = lmodel.paper_to_qpos(planner.sample(genes, time_s=t).angle)
     name = "open_loop" if window_s is None else "continuous"
     return Replay(name, "RK4 (stage torques)", h, t, qpos, plan, tau0)
+
+
+def check_saved(model: mujoco.MjModel, npz: Any, report: Any) -> dict[str, Any]:
+    """Check a saved result's files against each other and against its genes.
+
+    `mj_inverse` of `model` on the saved states must give the saved `qfrc_inverse`, and the
+    saved genes must give the saved angles: a changed model.xml or trajectory fails.
+
+    Args:
+        model: The folder's model.xml, compiled.
+        npz: The folder's trajectory.npz (time, qpos, qvel, qacc, qfrc_inverse).
+        report: The optimum re-evaluated from the saved genes (`Result.report`).
+    """
+    data = mujoco.MjData(model)
+    tau = np.empty_like(npz["qfrc_inverse"])
+    for i in range(len(tau)):
+        data.qpos[:], data.qvel[:], data.qacc[:] = npz["qpos"][i], npz["qvel"][i], npz["qacc"][i]
+        mujoco.mj_inverse(model, data)
+        tau[i] = data.qfrc_inverse
+    saved = npz["qfrc_inverse"]
+    moment_rel = float(np.max(np.abs(tau - saved)) / max(np.max(np.abs(saved)), 1e-12))
+    angle = float(np.max(np.abs(lmodel.paper_to_qpos(report.angle) - npz["qpos"])))
+    return {
+        "moment_mismatch_rel": moment_rel,
+        "angle_mismatch_rad": angle,
+        "tolerance_rel": SAVED_TOLERANCE,
+        "passed": bool(moment_rel <= SAVED_TOLERANCE and angle <= SAVED_TOLERANCE),
+    }
 
 
 def verify(

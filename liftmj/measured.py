@@ -1,0 +1,477 @@
+"""Measured lifts: joint angles from a recording, processed as in the seed, analysed like a
+prediction (inverse dynamics, strength, MUR, work, energy, balance, verdicts).
+
+Input: a CSV of `CSV_COLUMNS` (paper-convention angles, degrees) or an OpenSim `.mot`/`.sto`
+mapped by `opensim_angles`. Processing (the seed's section 2; details in docs/measured.md):
+
+1. `smooth`: 4th-order Butterworth low-pass (`sosfiltfilt`, zero lag, `cutoff_hz` 4 Hz) of
+   the angles, central differences (second-order Taylor series) for the velocities, the
+   filter again, differences again for the accelerations, the filter again.
+2. `split_cycles`: a lift is a rise of knee + hip (deg) from a prominent minimum (bent) to
+   the next prominent maximum (upright) (`find_peaks`, `prominence_deg`; the recording's
+   ends count as beyond both). It starts and ends where the rate of knee + hip crosses
+   `onset` (5%) of its peak in that rise: well above the noise of the differentiated
+   signal, so the bounds repeat from lift to lift and pauses are left out, with the slow
+   first and last few percent of the motion (where the posture changes by under a degree).
+3. `average_cycles`: the middle `keep` (3) lifts, time-normalised to `points` (128) and
+   averaged; velocities and accelerations per unit normalised time, i.e. the derivatives of
+   the averaged angles over the mean duration.
+
+`measured_task` makes the averaged lift a `Task` (the template's subject, load and settings;
+the measured duration and boundary conditions). Joint ranges the measured angles leave are
+widened to admit them (rounded out to 0.1°) and reported: a measured motion is evidence of
+the range, and the range penalty then measures only what a prediction could be blamed for.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import interpolate, signal
+
+from liftmj.cost import Problem
+from liftmj.solve import Result
+from liftmj.task import JOINTS, Task
+from liftmj.trajectory import Samples
+
+#: The CSV columns: time and the five paper-convention angles, degrees.
+CSV_COLUMNS: tuple[str, ...] = ("time_s", *(f"{j}_deg" for j in JOINTS))
+#: Order of the Butterworth low-pass filter (the seed's).
+FILTER_ORDER = 4
+#: Fewest samples `sosfiltfilt` can filter with this filter (its padding is 15 samples).
+MIN_SAMPLES = 3 * (FILTER_ORDER + 1) + 1
+#: Sample intervals may differ from their median by this fraction.
+UNIFORM_TOLERANCE = 0.01
+#: OpenSim coordinate stems of the five joints (`_r` / `_l` appended).
+OPENSIM_COORDINATES: dict[str, str] = {
+    "ankle": "ankle_angle", "knee": "knee_angle", "hip": "hip_flexion",
+    "shoulder": "arm_flex", "elbow": "elbow_flex",
+}
+KNEE_CONVENTIONS = ("auto", "negative", "positive")
+_KNEE, _HIP = JOINTS.index("knee"), JOINTS.index("hip")
+
+
+def _error(path: str, problem: str, fix: str) -> ValueError:
+    return ValueError(f"recording {path!r}: {problem}; {fix}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Recording:
+    """Joint angles over time from one file.
+
+    Attributes:
+        path: The file.
+        time_s: (n,) sample times, s, strictly increasing and uniform.
+        angle_deg: (n, 5) paper-convention angles, deg.
+        mapping: How each paper angle was obtained from the file's columns.
+    """
+
+    path: str
+    time_s: np.ndarray
+    angle_deg: np.ndarray
+    mapping: dict[str, str]
+
+    @property
+    def rate_hz(self) -> float:
+        """Sampling rate, Hz."""
+        return (len(self.time_s) - 1) / (self.time_s[-1] - self.time_s[0])
+
+
+def _recording(path: str, time_name: str, t: np.ndarray, angle_deg: np.ndarray,
+               mapping: dict[str, str]) -> Recording:
+    """Check the data (NaN, length, time order, uniform rate) and build a Recording."""
+    for name, values in ((time_name, t), *zip(mapping.values(), angle_deg.T, strict=True)):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise _error(path, f"{bad.size} missing or non-finite values in {name} (first at "
+                         f"data row {bad[0] + 1})", "fill the gaps (e.g. interpolate) first")
+    if len(t) < MIN_SAMPLES:
+        raise _error(path, f"{len(t)} samples are too short to filter",
+                     f"record at least {MIN_SAMPLES} samples (several lifts)")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        row = int(np.flatnonzero(dt <= 0)[0]) + 2
+        raise _error(path, f"{time_name} does not increase at data row {row} "
+                     f"({time_name} = {t[row - 1]:g})", "sort the rows and drop duplicates")
+    if np.max(np.abs(dt - np.median(dt))) > UNIFORM_TOLERANCE * np.median(dt):
+        raise _error(path, f"sample intervals range from {dt.min():g} to {dt.max():g} s",
+                     "resample to a constant rate first")
+    return Recording(path, t - t[0], angle_deg, mapping)
+
+
+def _table(path: str, labels: list[str], rows: list[list[str]]) -> dict[str, np.ndarray]:
+    """Numeric columns by label; empty cells become NaN."""
+    out = np.full((len(rows), len(labels)), np.nan)
+    for r, row in enumerate(rows):
+        if len(row) != len(labels):
+            raise _error(path, f"data row {r + 1} has {len(row)} values, the header "
+                         f"{len(labels)}", "give every row one value per column")
+        for c, cell in enumerate(row):
+            try:
+                out[r, c] = float(cell) if cell.strip() else np.nan
+            except ValueError:
+                raise _error(path, f"data row {r + 1}, column {labels[c]}: {cell!r} is not a "
+                             "number", "write plain decimal numbers") from None
+    return {name: out[:, c] for c, name in enumerate(labels)}
+
+
+def read_csv(path: str | os.PathLike[str]) -> Recording:
+    """Read a CSV of `CSV_COLUMNS` (in any order; further columns and `#` lines ignored)."""
+    name = os.fspath(path)
+    with open(name, newline="", encoding="utf-8") as f:
+        rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise _error(name, "the file is empty", "write a header " + ", ".join(CSV_COLUMNS))
+    labels = [h.strip() for h in rows[0]]
+    missing = [c for c in CSV_COLUMNS if c not in labels]
+    if missing:
+        raise _error(name, "no column " + ", ".join(missing),
+                     "the header must name " + ", ".join(CSV_COLUMNS) + " (angles in degrees, "
+                     "paper convention)")
+    table = _table(name, labels, rows[1:])
+    angles = np.column_stack([table[f"{j}_deg"] for j in JOINTS])
+    return _recording(name, "time_s", table["time_s"], angles, {j: f"{j}_deg" for j in JOINTS})
+
+
+def _side_mean(path: str, table: dict[str, np.ndarray], stem: str) -> tuple[np.ndarray, str]:
+    """The mean of `stem_r` and `stem_l` (or the one present) and its formula."""
+    names = [n for n in (f"{stem}_r", f"{stem}_l") if n in table]
+    if not names:
+        raise _error(path, f"no coordinate {stem}_r or {stem}_l", "export the inverse "
+                     "kinematics of a model with these coordinates (gait2392, Rajagopal)")
+    formula = names[0] if len(names) == 1 else f"mean({', '.join(names)})"
+    return np.mean([table[n] for n in names], axis=0), formula
+
+
+def opensim_angles(path: str, table: dict[str, np.ndarray], *, knee_flexion: str = "auto"
+                   ) -> tuple[np.ndarray, dict[str, str]]:
+    """Map OpenSim coordinates (deg) onto the paper's angles (deg).
+
+    ankle = 90 − ankle_angle (dorsiflexion positive; the foot flat on the floor, as the model's
+    fixed foot); knee = 180 − knee flexion, with knee flexion = −knee_angle in gait2392
+    (`negative`) and +knee_angle in Rajagopal (`positive`); `auto` takes the sign of the
+    largest |knee_angle| as the flexion sign; hip = 180 − hip_flexion + lumbar_extension (the
+    paper's hip is thigh–trunk: the pelvis and the torso are one trunk, so the lumbar
+    extension opens it; without lumbar_extension the trunk is the pelvis); shoulder =
+    arm_flex; elbow = 180 − elbow_flex. Left and right are averaged when both exist.
+
+    Returns:
+        (n, 5) paper angles and the formula of each in the file's coordinates.
+    """
+    if knee_flexion not in KNEE_CONVENTIONS:
+        raise ValueError(f"knee_flexion = {knee_flexion!r} is invalid: expected one of "
+                         + ", ".join(KNEE_CONVENTIONS))
+    values, formula = {}, {}
+    for joint, stem in OPENSIM_COORDINATES.items():
+        values[joint], formula[joint] = _side_mean(path, table, stem)
+    knee = values["knee"]
+    sign = knee_flexion
+    if sign == "auto":
+        sign = "negative" if knee[np.argmax(np.abs(knee))] < 0 else "positive"
+    flexion = -knee if sign == "negative" else knee
+    knee_text = f"-{formula['knee']}" if sign == "negative" else formula["knee"]
+    lumbar = table.get("lumbar_extension")
+    angles = {
+        "ankle": 90.0 - values["ankle"],
+        "knee": 180.0 - flexion,
+        "hip": 180.0 - values["hip"] + (0.0 if lumbar is None else lumbar),
+        "shoulder": values["shoulder"],
+        "elbow": 180.0 - values["elbow"],
+    }
+    mapping = {
+        "ankle": f"90 - {formula['ankle']}",
+        "knee": f"180 - ({knee_text}) (knee flexion {sign})",
+        "hip": f"180 - {formula['hip']}" + ("" if lumbar is None else " + lumbar_extension"),
+        "shoulder": formula["shoulder"],
+        "elbow": f"180 - {formula['elbow']}",
+    }
+    return np.column_stack([angles[j] for j in JOINTS]), mapping
+
+
+def read_opensim(path: str | os.PathLike[str], *, knee_flexion: str = "auto") -> Recording:
+    """Read an OpenSim motion file (`.mot` / `.sto`, header ending in `endheader`)."""
+    name = os.fspath(path)
+    lines = Path(name).read_text(encoding="utf-8").splitlines()
+    ends = [i for i, line in enumerate(lines) if line.strip().lower() == "endheader"]
+    if not ends:
+        raise _error(name, "no 'endheader' line", "write it as an OpenSim motion file")
+    header = {k.strip().lower(): v.strip().lower() for k, _, v in
+              (line.partition("=") for line in lines[:ends[0]] if "=" in line)}
+    if header.get("indegrees") not in ("yes", "no"):
+        raise _error(name, "the header has no inDegrees=yes or inDegrees=no",
+                     "add the line saying whether the angles are in degrees")
+    body = [line.split() for line in lines[ends[0] + 1:] if line.strip()]
+    if not body or "time" not in body[0]:
+        raise _error(name, "no column labels with 'time' after endheader",
+                     "write a tab-separated label row starting with time")
+    table = _table(name, body[0], body[1:])
+    if header["indegrees"] == "no":
+        table = {k: (v if k == "time" else np.degrees(v)) for k, v in table.items()}
+    angles, mapping = opensim_angles(name, table, knee_flexion=knee_flexion)
+    return _recording(name, "time", table["time"], angles, mapping)
+
+
+def read(path: str | os.PathLike[str], *, knee_flexion: str = "auto") -> Recording:
+    """Read a recording: `.csv`, or an OpenSim `.mot` / `.sto` (knee sign as in
+    `opensim_angles`)."""
+    name = os.fspath(path)
+    suffix = Path(name).suffix.lower()
+    if suffix not in (".csv", ".mot", ".sto"):
+        raise _error(name, f"unknown file type {suffix or '(none)'!r}",
+                     "give a .csv or an OpenSim .mot/.sto file")
+    if not os.path.isfile(name):
+        raise _error(name, "no such file", "check the path")
+    if suffix == ".csv":
+        return read_csv(name)
+    return read_opensim(name, knee_flexion=knee_flexion)
+
+
+@dataclasses.dataclass(frozen=True)
+class Processing:
+    """How a recording is filtered, split and averaged.
+
+    Attributes:
+        cutoff_hz: Low-pass cutoff, Hz (the seed's 4 Hz, from residual analysis).
+        prominence_deg: Least rise (and fall) of knee + hip that counts as a lift, deg.
+        onset: Fraction of the peak rate of knee + hip that starts and ends a lift.
+        keep: Lifts averaged, taken from the middle of the recording (the seed's three).
+        points: Samples of the time-normalised lift (the seed's 128).
+    """
+
+    cutoff_hz: float = 4.0
+    prominence_deg: float = 30.0
+    onset: float = 0.05
+    keep: int = 3
+    points: int = 128
+
+    def __post_init__(self) -> None:
+        for name, low, high in (("cutoff_hz", 0.0, np.inf), ("prominence_deg", 0.0, np.inf),
+                                ("onset", 0.0, 1.0)):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and low < value < high):
+                raise ValueError(f"{name} = {value!r} is invalid: expected a number in "
+                                 f"({low:g}, {high:g})")
+        for name, low in (("keep", 1), ("points", 9)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"{name} = {value!r} is invalid: expected a whole number "
+                                 f">= {low}")
+
+
+def smooth(rec: Recording, *, cutoff_hz: float) -> Samples:
+    """Filtered angles and their filtered derivatives over the whole recording.
+
+    Returns:
+        Kinematics at `rec.time_s`: (n, 5) rad, rad/s, rad/s².
+    """
+    if not cutoff_hz < 0.5 * rec.rate_hz:
+        raise _error(rec.path, f"the cutoff {cutoff_hz:g} Hz is not below the Nyquist "
+                     f"frequency {0.5 * rec.rate_hz:g} Hz of this {rec.rate_hz:g} Hz recording",
+                     "lower the cutoff")
+    sos = signal.butter(FILTER_ORDER, cutoff_hz, fs=rec.rate_hz, output="sos")
+
+    def low_pass(x: np.ndarray) -> np.ndarray:
+        return signal.sosfiltfilt(sos, x, axis=0)
+
+    angle = low_pass(np.radians(rec.angle_deg))
+    velocity = low_pass(np.gradient(angle, rec.time_s, axis=0, edge_order=2))
+    acceleration = low_pass(np.gradient(velocity, rec.time_s, axis=0, edge_order=2))
+    return Samples(rec.time_s, angle, velocity, acceleration)
+
+
+@dataclasses.dataclass(frozen=True)
+class Cycle:
+    """One lift in a recording.
+
+    Attributes:
+        start_s, end_s: Its first and last instant, s (between samples).
+        rise_deg: Rise of knee + hip over the lift, deg.
+    """
+
+    start_s: float
+    end_s: float
+    rise_deg: float
+
+    @property
+    def duration_s(self) -> float:
+        """Duration, s."""
+        return self.end_s - self.start_s
+
+
+def lift_signal(angle_rad: np.ndarray) -> np.ndarray:
+    """knee + hip, deg, (n,): it rises in every lift, stoop (hip) or squat (both)."""
+    return np.degrees(angle_rad[:, _KNEE] + angle_rad[:, _HIP])
+
+
+def _crossing(t: np.ndarray, v: np.ndarray, i: int, level: float) -> float:
+    """Time where v crosses `level` between samples i and i + 1 (linear interpolation)."""
+    return float(t[i] + (level - v[i]) / (v[i + 1] - v[i]) * (t[i + 1] - t[i]))
+
+
+def split_cycles(time_s: np.ndarray, angle_rad: np.ndarray, *, prominence_deg: float,
+                 onset: float) -> tuple[Cycle, ...]:
+    """The lifts of a recording (the rule of the module docstring).
+
+    Args:
+        time_s: (n,) s.
+        angle_rad: (n, 5) filtered paper angles, rad.
+        prominence_deg: Least prominence of the bent and upright extremes, deg.
+        onset: A lift starts and ends where the lift signal's rate is this fraction of its
+            peak rate in the lift.
+    """
+    s = lift_signal(angle_rad)
+    v = np.gradient(s, time_s)
+    lo, hi = [s.min() - 1.0], [s.max() + 1.0]  # the recording's ends count as beyond both
+    tops = signal.find_peaks(np.concatenate([lo, s, lo]), prominence=prominence_deg)[0] - 1
+    bottoms = signal.find_peaks(-np.concatenate([hi, s, hi]), prominence=prominence_deg)[0] - 1
+    cycles = []
+    for k, top in enumerate(tops):
+        previous = tops[k - 1] if k else -1
+        below = bottoms[(bottoms < top) & (bottoms > previous)]
+        if not below.size:
+            continue  # the recording starts bent: no complete lift before this top
+        steep = below[-1] + int(np.argmax(v[below[-1]:top + 1]))
+        level = onset * v[steep]
+        slow_before = np.flatnonzero(v[below[-1]:steep] < level)
+        slow_after = np.flatnonzero(v[steep:top + 1] < level)
+        if not (slow_before.size and slow_after.size):
+            continue  # the recording starts or ends during this lift
+        first, last = below[-1] + int(slow_before[-1]), steep + int(slow_after[0]) - 1
+        start_s, end_s = _crossing(time_s, v, first, level), _crossing(time_s, v, last, level)
+        rise = np.interp([start_s, end_s], time_s, s)
+        cycles.append(Cycle(start_s, end_s, float(rise[1] - rise[0])))
+    return tuple(cycles)
+
+
+def average_cycles(kin: Samples, cycles: tuple[Cycle, ...], *, points: int) -> Samples:
+    """Time-normalise lifts to `points` samples and average them.
+
+    Velocities and accelerations are rescaled to the mean duration D̄ before averaging
+    (θ̇ · D_i / D̄, θ̈ · (D_i / D̄)²), so they are the derivatives of the averaged angles.
+
+    Returns:
+        Kinematics at linspace(0, D̄, points): (points, 5) rad, rad/s, rad/s².
+    """
+    splines = [interpolate.CubicSpline(kin.time_s, x, axis=0)
+               for x in (kin.angle, kin.velocity, kin.acceleration)]
+    mean_s = float(np.mean([c.duration_s for c in cycles]))
+    u = np.linspace(0.0, 1.0, points)
+    parts = []
+    for c in cycles:
+        t = c.start_s + u * c.duration_s
+        scale = c.duration_s / mean_s
+        parts.append([spline(t) * scale**order for order, spline in enumerate(splines)])
+    angle, velocity, acceleration = np.mean(np.array(parts), axis=0)
+    return Samples(np.linspace(0.0, mean_s, points), angle, velocity, acceleration)
+
+
+def measured_task(template: Task, kin: Samples) -> tuple[Task, dict[str, dict[str, list]]]:
+    """The task of a measured lift and the joint ranges widened to admit it.
+
+    Returns:
+        The task (the template with the measured duration, boundary conditions, ranges and
+        samples = points − 1) and, per widened joint, its range `from` and `to` (deg).
+    """
+    deg = np.degrees(kin.angle)
+    ranges, widened = dict(template.ranges_deg), {}
+    for i, joint in enumerate(JOINTS):
+        lo, hi = ranges[joint]
+        new = (min(lo, np.floor(deg[:, i].min() * 10) / 10),
+               max(hi, np.ceil(deg[:, i].max() * 10) / 10))
+        if new != (lo, hi):
+            ranges[joint] = new
+            widened[joint] = {"from": [lo, hi], "to": list(new)}
+    task = template.replace(
+        duration_s=float(kin.time_s[-1]), start_deg=deg[0], end_deg=deg[-1],
+        start_velocity_deg_s=np.degrees(kin.velocity[0]),
+        end_velocity_deg_s=np.degrees(kin.velocity[-1]),
+        start_acceleration_deg_s2=np.degrees(kin.acceleration[0]),
+        end_acceleration_deg_s2=np.degrees(kin.acceleration[-1]),
+        ranges_deg=ranges, samples=len(kin.time_s) - 1,
+    )
+    return task, widened
+
+
+def result(task: Task, kin: Samples, *, wall_s: float = 0.0) -> Result:
+    """The `Result` of a measured motion: its analysis at its own samples (no GA)."""
+    problem = Problem(task, samples=len(kin.time_s) - 1)
+    ev = problem.evaluate_kinematics(kin)
+    return Result(task=task, genes=np.zeros(0), J=ev.J, terms=ev.terms,
+                  violations=ev.violations, history=(), evaluations=0,
+                  dynamics_samples=problem.dynamics.samples, wall_s=wall_s, seed=0, config=None,
+                  stop_reason="measured", report=ev, source="measured")
+
+
+@dataclasses.dataclass(frozen=True)
+class Measurement:
+    """A recording analysed.
+
+    Attributes:
+        recording: The recording.
+        processing: The settings used.
+        cycles: Every lift found.
+        kept: Indices into `cycles` of the lifts averaged.
+        widened: Joint ranges widened to admit the measured angles (see `measured_task`).
+        result: The averaged lift analysed as a `Result` (source `measured`).
+    """
+
+    recording: Recording
+    processing: Processing
+    cycles: tuple[Cycle, ...]
+    kept: tuple[int, ...]
+    widened: dict[str, dict[str, list]]
+    result: Result
+
+    def section(self) -> dict[str, Any]:
+        """The `measured` section of results.json."""
+        rec = self.recording
+        return {
+            "file": rec.path, "rate_hz": rec.rate_hz, "samples": len(rec.time_s),
+            "mapping": rec.mapping, "processing": dataclasses.asdict(self.processing),
+            "filter": f"Butterworth order {FILTER_ORDER} low-pass, sosfiltfilt (zero lag), "
+                      "after the angles and after each differentiation",
+            "cycles": [dataclasses.asdict(c) | {"duration_s": c.duration_s, "kept": i in self.kept}
+                       for i, c in enumerate(self.cycles)],
+            "widened_ranges_deg": self.widened,
+        }
+
+
+def analyse(rec: Recording, template: Task, *, processing: Processing = Processing()
+            ) -> Measurement:
+    """Filter, split, average and analyse a recording.
+
+    Args:
+        rec: The recording.
+        template: Subject, load, strength and settings (its lift is replaced by the measured).
+        processing: Filter, cycle and averaging settings.
+
+    Raises:
+        ValueError: too few lifts, a cutoff above Nyquist, or an averaged lift that is not a
+            valid task; the message names the file.
+    """
+    start = time.perf_counter()
+    kin = smooth(rec, cutoff_hz=processing.cutoff_hz)
+    cycles = split_cycles(rec.time_s, kin.angle, prominence_deg=processing.prominence_deg,
+                          onset=processing.onset)
+    keep = processing.keep
+    if len(cycles) < keep:
+        raise _error(rec.path, f"{len(cycles)} lifts found (a rise of knee + hip of at least "
+                     f"{processing.prominence_deg:g} deg from bent to upright), {keep} needed",
+                     "record more lifts, keep fewer or lower the prominence")
+    first = (len(cycles) - keep) // 2
+    kept = tuple(range(first, first + keep))
+    avg = average_cycles(kin, tuple(cycles[i] for i in kept), points=processing.points)
+    try:
+        task, widened = measured_task(template, avg)
+    except ValueError as e:
+        raise _error(rec.path, f"the averaged lift is not a valid task ({e})",
+                     "check the units (degrees) and the angle convention") from None
+    res = result(task, avg)
+    return Measurement(rec, processing, cycles, kept, widened,
+                       dataclasses.replace(res, wall_s=time.perf_counter() - start))
