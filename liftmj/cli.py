@@ -91,6 +91,8 @@ def _add_run_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     g.add_argument("--generations", type=_positive_int, metavar="N", help="GA generation budget")
     g.add_argument("--population", type=_positive_int, metavar="N", help="GA population size")
+    g.add_argument("--polish-evaluations", type=int, metavar="N",
+                   help="cost evaluations of the local polish after the GA (0: none)")
     g.add_argument("--no-video", action="store_true", help="skip lift.mp4 and stroboscope.png")
     g.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     g.add_argument("--fps", type=_positive_int, default=30, help="video frames per second")
@@ -207,8 +209,16 @@ def _given(args: argparse.Namespace) -> bool:
 def _ga_config(args: argparse.Namespace) -> Any:
     from liftmj.ga import GAConfig
 
-    changes = {k: getattr(args, k) for k in ("generations", "population")
-               if getattr(args, k) is not None}
+    changes: dict[str, Any] = {k: getattr(args, k) for k in ("generations", "population")
+                               if getattr(args, k) is not None}
+    if args.polish_evaluations is not None:
+        if args.polish_evaluations < 0:
+            raise ValueError(f"--polish-evaluations = {args.polish_evaluations} is invalid: "
+                             "expected a whole number >= 0 (0 turns the polish off)")
+        if args.polish_evaluations == 0:
+            changes["polish"] = None
+        else:
+            changes["polish_evaluations"] = args.polish_evaluations
     return GAConfig.default().replace(**changes)
 
 

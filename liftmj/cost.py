@@ -102,8 +102,11 @@ class Problem:
         self.task = task
         self.planner = Planner(task, samples=samples)
         self.model = lmodel.for_task(task)
-        self.dynamics = InverseDynamics(lmodel.for_task(task, ground_reaction=True),
-                                        nthread=nthread)
+        # The optimiser's cost needs no ground reaction: it runs on the fixed-foot model
+        # (5 dofs); full evaluations add the ground-reaction joints (8 dofs).
+        self.dynamics = InverseDynamics(self.model, nthread=nthread)
+        self.ground_dynamics = InverseDynamics(lmodel.for_task(task, ground_reaction=True),
+                                               nthread=nthread)
         sub = task.subject
         self.strength = JointStrength.for_subject(
             mass_kg=sub.mass_kg, stature_m=sub.stature_m, age_years=sub.age_years,
@@ -128,12 +131,18 @@ class Problem:
         return self.planner.bounds
 
     @property
+    def dynamics_samples(self) -> int:
+        """Inverse-dynamics states evaluated so far, by `cost` and `evaluate`."""
+        return self.dynamics.samples + self.ground_dynamics.samples
+
+    @property
     def n_genes(self) -> int:
         """Number of genes."""
         return self.planner.n_genes
 
-    def _kinetics(self, kin: Samples) -> Kinetics:
-        return self.dynamics(lmodel.paper_to_qpos(kin.angle), kin.velocity, kin.acceleration)
+    def _kinetics(self, kin: Samples, *, ground: bool = False) -> Kinetics:
+        dyn = self.ground_dynamics if ground else self.dynamics
+        return dyn(lmodel.paper_to_qpos(kin.angle), kin.velocity, kin.acceleration)
 
     def _violations(self, kin: Samples, k: Kinetics, mur: np.ndarray) -> dict[str, np.ndarray]:
         """Per-instant violations, each (..., k+1, m) with m per-type columns, SI units."""
@@ -212,7 +221,7 @@ class Problem:
                 f"problem integrates over {len(self.planner.time_s)} samples of "
                 f"{self.planner.duration_s:g} s (build Problem(task, samples=k) to match)"
             )
-        k = self._kinetics(kin)
+        k = self._kinetics(kin, ground=True)
         terms, strength, viol = self._terms(kin, k)
         pos, neg = self.strength.both_directions(kin.angle, kin.velocity)
         terms_f = {name: float(value) for name, value in terms.items()}

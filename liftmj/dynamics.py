@@ -14,6 +14,7 @@ the reaction forces at the joints, used once per result rather than in the optim
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 
@@ -55,51 +56,115 @@ class Kinetics:
         return self.points[..., -1, :]
 
 
-class InverseDynamics:
-    """Batched inverse dynamics of one ground-reaction model.
+def _as_index(idx: np.ndarray) -> np.ndarray | slice:
+    """A slice for a run of consecutive indices (basic indexing: views, no gather)."""
+    idx = np.asarray(idx, dtype=int)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
 
-    A `Batch` is kept and reused while the number of states stays the same (the optimiser
-    calls with one population size); it is rebuilt when that number changes.
+
+#: MjModel fields that can make qfrc_passive non-zero (springs, dampers, gravity
+#: compensation); with all of them zero, no fluid, flex or plugin, qfrc_passive is zero.
+_PASSIVE_FIELDS = ("jnt_stiffness", "dof_damping", "tendon_stiffness", "tendon_damping",
+                   "body_gravcomp", "flex_edgestiffness", "flex_edgedamping", "flex_damping")
+
+
+def _has_passive(model: mujoco.MjModel) -> bool:
+    """Whether the model may produce passive forces (conservative: unknown means yes)."""
+    if model.opt.density != 0.0 or model.opt.viscosity != 0.0:
+        return True
+    if model.nflex or model.nplugin:
+        return True
+    callback = getattr(mujoco, "get_mjcb_passive", None)
+    if callback is not None and callback() is not None:
+        return True
+    for name in dir(model):
+        if ("stiff" in name or "damp" in name or "gravcomp" in name) or name in _PASSIVE_FIELDS:
+            value = getattr(model, name, None)
+            if isinstance(value, np.ndarray) and value.dtype.kind == "f" and np.any(value):
+                return True
+    return False
+
+
+class InverseDynamics:
+    """Batched inverse dynamics of one model, with or without the ground-reaction joints.
+
+    On the fixed-foot model (what the optimiser uses: fewer dofs, faster) the ground
+    reaction and centre of pressure are not computed and read NaN; on the ground-reaction
+    variant they are.
+
+    One `Batch` per number of states is kept (the last few sizes) and reused: the optimiser
+    calls with one population size, a local search with another.
+
+    Performance notes (what the fast path does and why): the batch runs on a private copy of
+    the model with constraints and sensors disabled (they only feed efc_* / sensordata, not
+    M, qfrc_bias, qfrc_passive or positions, which are all it reads); only the needed
+    fields are bound (qfrc_passive only if the model has a passive-force source); M q̈ is
+    one gather of the (dof, hinge) entries of the CSR mass matrix and one einsum, because
+    q̈ is zero on the ground dofs; contiguous index sets are basic slices.
     """
+
+    _CACHE = 4  # batches kept, by number of states
 
     def __init__(self, model: mujoco.MjModel, *, nthread: int | None = None) -> None:
         """Set up index maps.
 
         Args:
-            model: A model built with `ground_reaction=True`.
+            model: A liftmj model (`liftmj.model.build`), with or without
+                `ground_reaction=True`.
             nthread: Threads of the batch (default: all CPUs).
         """
         self.model = model
         self.nthread = nthread or os.cpu_count() or 1
-        self._ground = np.array([model.joint(j).dofadr[0] for j in GROUND_JOINTS])
+        names = {model.joint(i).name for i in range(model.njnt)}
+        self.ground_reaction = set(GROUND_JOINTS) <= names
+        self._ground = (np.array([model.joint(j).dofadr[0] for j in GROUND_JOINTS])
+                        if self.ground_reaction else None)
         self._hinge = np.array([model.joint(j).dofadr[0] for j in JOINTS])
         self._hinge_q = np.array([model.joint(j).qposadr[0] for j in JOINTS])
         self._bodies = np.array([model.body(b).id for b in POINT_BODIES])
         self._root = model.body("foot").id
+        # The batch's model: constraints (none in these models; they would not enter
+        # τ = M q̈ + bias − passive anyway) and sensors are skipped at the position stage.
+        sim = copy.copy(model)
+        sim.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT) | int(
+            mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        self._sim_model = sim
+        self._passive = _has_passive(model)
         nv = model.nv
+        # CSR entry of M_ik for every dof i and hinge dof k (M symmetric, CSR lower triangle).
+        entry = np.full((nv, nv), -1)
         rows = np.repeat(np.arange(nv), model.M_rownnz)
         cols = np.asarray(model.M_colind)
-        # τ_i = Σ_e M_e q̈_col(e) [row(e) = i] + Σ_{e off-diagonal} M_e q̈_row(e) [col(e) = i]:
-        # two gathers and two one-hot products over the CSR lower triangle.
-        self._rows, self._cols = rows, cols
-        self._row_hot = np.eye(nv)[rows]
-        self._col_hot = np.eye(nv)[cols] * (rows != cols)[:, None]
-        self._batch: batch.Batch | None = None
-        self._fields: dict[str, np.ndarray] = {}
+        entry[rows, cols] = np.arange(len(cols))
+        entry[cols, rows] = np.arange(len(cols))
+        gather = entry[:, self._hinge]
+        self._m_index = np.where(gather >= 0, gather, 0)
+        # Structural zeros of M (branched trees) are masked; none in a chain.
+        self._m_mask = None if np.all(gather >= 0) else (gather >= 0).astype(float)
+        self._hinge_v = _as_index(self._hinge)
+        self._hinge_qs = _as_index(self._hinge_q)
+        self._bodies_s = _as_index(self._bodies)
+        self._batches: dict[int, tuple[batch.Batch, dict[str, np.ndarray]]] = {}
         self._count = 0
 
-    def _ensure(self, n: int) -> dict[str, np.ndarray]:
-        if self._batch is None or self._batch.nsim != n:
-            self._batch = batch.Batch(self.model, n, nthread=self.nthread)
+    def _ensure(self, n: int) -> tuple[batch.Batch, dict[str, np.ndarray]]:
+        entry = self._batches.pop(n, None)
+        if entry is None:
+            if len(self._batches) >= self._CACHE:
+                self._batches.pop(next(iter(self._batches)))
+            b = batch.Batch(self._sim_model, n, nthread=self.nthread)
             # Bind everything before the first call: a field bound between calls reads zero.
-            self._fields = {
-                name: self._batch.bind(name)
-                for name in ("qpos", "qvel", "M", "qfrc_bias", "qfrc_passive", "subtree_com",
-                             "xpos")
-            }
-            self._fields["qpos"][:] = 0.0
-            self._fields["qvel"][:] = 0.0
-        return self._fields
+            names = ["qpos", "qvel", "M", "qfrc_bias", "subtree_com", "xpos"]
+            if self._passive:
+                names.append("qfrc_passive")
+            fields = {name: b.bind(name) for name in names}
+            fields["qpos"][:] = 0.0
+            fields["qvel"][:] = 0.0
+            entry = (b, fields)
+        self._batches[n] = entry  # most recently used last
+        return entry
 
     @property
     def samples(self) -> int:
@@ -119,28 +184,34 @@ class InverseDynamics:
         """
         shape = np.shape(qpos)[:-1]
         n = int(np.prod(shape, dtype=int))
-        f = self._ensure(n)
-        f["qpos"][:, self._hinge_q] = np.reshape(qpos, (n, -1))
-        f["qvel"][:, self._hinge] = np.reshape(qvel, (n, -1))
-        assert self._batch is not None
-        self._batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+        b, f = self._ensure(n)
+        f["qpos"][:, self._hinge_qs] = np.reshape(qpos, (n, -1))
+        f["qvel"][:, self._hinge_v] = np.reshape(qvel, (n, -1))
+        b.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
         self._count += n
-        acc = np.zeros((n, self.model.nv))
-        acc[:, self._hinge] = np.reshape(qacc, (n, -1))
-        m = f["M"]
-        tau = (m * acc[:, self._cols]) @ self._row_hot + (m * acc[:, self._rows]) @ self._col_hot
-        tau += f["qfrc_bias"] - f["qfrc_passive"]
-        fx, fz, my = (tau[:, i] for i in self._ground)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cop = np.where(np.abs(fz) > 1e-9, -my / fz, np.nan)
-        xz = [0, 2]
+        acc = np.reshape(np.asarray(qacc, dtype=float), (n, -1))
+        m = f["M"][:, self._m_index]  # (n, nv, 5): M[:, :, hinge]
+        if self._m_mask is not None:
+            m *= self._m_mask
+        tau = np.einsum("nik,nk->ni", m, acc)
+        tau += f["qfrc_bias"]
+        if self._passive:
+            tau -= f["qfrc_passive"]
+        if self._ground is None:
+            fx = fz = my = cop = np.full(n, np.nan)
+        else:
+            fx, fz, my = (tau[:, i] for i in self._ground)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cop = np.where(np.abs(fz) > 1e-9, -my / fz, np.nan)
         return Kinetics(
-            moment=tau[:, self._hinge].reshape(*shape, len(JOINTS)),
+            moment=tau[:, self._hinge_v].reshape(*shape, len(JOINTS)),
             ground_force=np.stack([fx, fz], axis=-1).reshape(*shape, 2),
             ground_moment=my.reshape(shape),
             cop_x=cop.reshape(shape),
-            com=f["subtree_com"][:, self._root][:, xz].reshape(*shape, 2),
-            points=f["xpos"][:, self._bodies][:, :, xz].reshape(*shape, len(POINT_BODIES), 2),
+            # [x, z] = columns 0 and 2; copies, since the bound arrays change on every call.
+            com=np.array(f["subtree_com"][:, self._root, ::2]).reshape(*shape, 2),
+            points=np.array(f["xpos"][:, self._bodies_s, ::2]).reshape(
+                *shape, len(POINT_BODIES), 2),
         )
 
 

@@ -22,8 +22,10 @@ Cost-function contract:
 
 * The population is evaluated in ONE call per generation. Generation 0 evaluates all
   ``population`` individuals; every later generation evaluates the ``population - elite``
-  offspring (the elite keep their known cost; the cost is assumed deterministic). Only the
-  optional polish calls the cost with ``(1, d)`` arrays.
+  offspring (the elite keep their known cost; the cost is assumed deterministic). The
+  optional ``"nelder-mead"`` / ``"powell"`` polish calls the cost with ``(1, d)`` arrays; the
+  ``"l-bfgs-b"`` polish with ``(2 d + 1, d)`` arrays (a point and its central-difference
+  probes, one batched call per function-and-gradient evaluation).
 * Any non-finite cost (nan, +inf, -inf) is treated as +inf, i.e. as an infeasible individual.
 
 Reproducibility: every random draw comes from the single :class:`numpy.random.Generator` given
@@ -53,7 +55,10 @@ _BINARY_CROSSOVERS = ("single_point", "uniform")
 _REAL_CROSSOVERS = ("sbx", "blx")
 _BINARY_MUTATIONS = ("bitflip",)
 _REAL_MUTATIONS = ("polynomial", "gaussian")
-_POLISH_METHODS = ("nelder-mead", "powell")
+_POLISH_METHODS = ("nelder-mead", "powell", "l-bfgs-b")
+#: Central-difference step of the "l-bfgs-b" polish, as a fraction of each gene's range
+#: (about eps**(1/3), the step that balances truncation and rounding error).
+_FD_STEP = 6e-6
 
 
 # --------------------------------------------------------------------------------------------
@@ -116,10 +121,16 @@ class GAConfig:
             is the best at the last significant improvement (so slow creep accumulates).
         stall_atol: Absolute part of the stall tolerance (>= 0).
         target: Stop with ``"target"`` as soon as the best cost is <= target; ``None`` disables.
-        polish: ``None``, ``"nelder-mead"`` or ``"powell"``: refine the GA's best with
-            :func:`scipy.optimize.minimize` inside the bounds. The polished point is returned
-            only if it is strictly better than the GA's best.
-        polish_evaluations: Hard cap on cost evaluations spent by the polish (>= 1).
+        polish: ``None``, ``"nelder-mead"``, ``"powell"`` or ``"l-bfgs-b"``: refine the GA's
+            best with :func:`scipy.optimize.minimize` inside the bounds. ``"l-bfgs-b"`` takes
+            its gradient from central differences (step ``6e-6`` of each gene's range,
+            one-sided at a bound) evaluated with the point in ONE batched cost call of
+            ``2 d + 1`` rows, so it suits costs whose per-call overhead dominates; the
+            cost should be smooth (C1) near the optimum. The polished point (the best point
+            seen, probes included) is returned only if it is strictly better than the GA's
+            best.
+        polish_evaluations: Hard cap on cost evaluations (rows) spent by the polish (>= 1);
+            the ``"l-bfgs-b"`` polish stops before a call that would exceed it.
     """
 
     population: int = 40
@@ -268,17 +279,26 @@ class GAConfig:
 
     @classmethod
     def default(cls, **changes: Any) -> GAConfig:
-        """Tuned settings for ~10-40-D bounded, smooth-ish problems, a few thousand evaluations.
+        """Tuned settings: a short binary GA, then a batched L-BFGS-B polish of its best.
 
-        Population 40 x up to 100 generations (<= 3840 evaluations with elite 2), binary 16-bit
-        Gray-coded genes (resolution 1.5e-5 of the range; Gray code avoids Hamming cliffs),
-        tournament selection of size 3 (scale-free, robust to inf costs; with so small a budget
-        the extra pressure beat sizes 2 and roulette), uniform crossover with Pc = 0.9 (beat
-        single-point), bit-flip mutation at 1/L per bit (one flip per child on average),
-        elitism 2, stall stop after 25 generations without a relative improvement of 1e-6.
-        These were chosen by a small benchmark (sphere, Rastrigin, Rosenbrock, ill-conditioned
-        ellipsoid in 10-D and 30-D, 10 seeds). On smooth problems ``encoding="real"`` (BLX-0.3
-        + polynomial mutation) and/or ``polish="powell"`` did markedly better in that benchmark.
+        GA: population 40 x up to 60 generations (<= 2400 evaluations with elite 2), binary
+        16-bit Gray-coded genes (resolution 1.5e-5 of the range; Gray code avoids Hamming
+        cliffs), tournament selection of size 3 (scale-free, robust to inf costs), uniform
+        crossover with Pc = 0.9 (beat single-point), bit-flip mutation at 0.0125 per bit
+        (2 flips per child for 10 genes x 16 bits), elitism 2, stall stop after 50
+        generations without a relative improvement of 1e-6. Operators, selection and
+        encoding were first chosen on sphere, Rastrigin, Rosenbrock and an ill-conditioned
+        ellipsoid (10-D and 30-D, 10 seeds).
+
+        Polish: ``"l-bfgs-b"`` with at most 2100 evaluations (the GA's best refined by
+        L-BFGS-B with batched central differences, 21-row calls). ``scripts/bench.py`` on
+        liftmj's sample lift (gap to the best-known J* = 1.59348 from a 40-start L-BFGS-B
+        search, 5 seeds, same run): this default put every seed within 0.006 % of J* at a
+        median ``solve`` time of 0.9 s; the plain GA at equal wall time (300 generations)
+        left median gaps of 1.8 % (worst 4.2 %); Powell (1.7 %) and Nelder-Mead (0.1 %)
+        polishes with single-row calls did worse per second; a real-coded GA alone 17 %;
+        scipy's differential_evolution (vectorised) reached 0.001 % at 2.4 s. The paper's
+        preset stalls far from the optimum (see `paper`).
 
         Args:
             **changes: Field overrides applied on top of the preset.
@@ -286,7 +306,8 @@ class GAConfig:
         Returns:
             The preset configuration.
         """
-        preset = cls()
+        preset = cls(generations=60, mutation_prob=0.0125, stall_generations=50,
+                     polish="l-bfgs-b", polish_evaluations=2100)
         return preset.replace(**changes) if changes else preset
 
     def replace(self, **changes: Any) -> GAConfig:
@@ -662,6 +683,8 @@ def _polish(
     config: GAConfig,
 ) -> tuple[np.ndarray, float, int]:
     """Locally refine ``x0``; return (best x, best f, evaluations used)."""
+    if config.polish == "l-bfgs-b":
+        return _polish_lbfgsb(cost, x0, f0, bounds, config.polish_evaluations)
     lo, hi = bounds[:, 0], bounds[:, 1]
     budget = config.polish_evaluations
     state = _PolishState(n=0, x=x0.copy(), f=f0)
@@ -693,6 +716,54 @@ def _polish(
         method = "Powell"
     with contextlib.suppress(_PolishBudgetError):
         optimize.minimize(fun, x0, method=method, bounds=scipy_bounds, options=options)
+    return state.x, state.f, state.n
+
+
+def _polish_lbfgsb(
+    cost: CostFunction, x0: np.ndarray, f0: float, bounds: np.ndarray, budget: int
+) -> tuple[np.ndarray, float, int]:
+    """L-BFGS-B from ``x0`` with batched central-difference gradients.
+
+    Every function-and-gradient evaluation is one cost call with ``2 d + 1`` rows: the point
+    and its ``x +- h e_i`` probes (clipped to the box, so one-sided at a bound). A non-finite
+    value makes the point infeasible for the line search (``f = inf``) and a probe pair
+    with a non-finite value gives a zero partial derivative.
+    """
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    d = x0.size
+    rows = 2 * d + 1
+    h = _FD_STEP * (hi - lo)
+    eye = np.eye(d)
+    state = _PolishState(n=0, x=x0.copy(), f=f0)
+
+    def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
+        if state.n + rows > budget:
+            raise _PolishBudgetError
+        z = np.clip(np.asarray(z, dtype=float), lo, hi)
+        probes = np.concatenate([z[None, :], z + h * eye, z - h * eye])
+        probes[1:] = np.clip(probes[1:], lo, hi)
+        f = _evaluate(cost, probes)
+        state.n += rows
+        i = int(np.argmin(f))
+        if f[i] < state.f:
+            state.x, state.f = probes[i].copy(), float(f[i])
+        delta = probes[1 : d + 1].diagonal() - probes[d + 1 :].diagonal()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            grad = (f[1 : d + 1] - f[d + 1 :]) / delta
+        grad = np.where(np.isfinite(grad) & (delta > 0), grad, 0.0)
+        return float(f[0]), grad
+
+    if rows <= budget:
+        with contextlib.suppress(_PolishBudgetError):
+            optimize.minimize(
+                fun,
+                x0,
+                jac=True,
+                method="L-BFGS-B",
+                bounds=optimize.Bounds(lo, hi),
+                options={"maxfun": budget // rows, "maxiter": budget, "ftol": 1e-15,
+                         "gtol": 1e-12},
+            )
     return state.x, state.f, state.n
 
 

@@ -404,7 +404,7 @@ def result(task: Task, kin: Samples, *, wall_s: float = 0.0) -> Result:
     ev = problem.evaluate_kinematics(kin)
     return Result(task=task, genes=np.zeros(0), J=ev.J, terms=ev.terms,
                   violations=ev.violations, history=(), evaluations=0,
-                  dynamics_samples=problem.dynamics.samples, wall_s=wall_s, seed=0, config=None,
+                  dynamics_samples=problem.dynamics_samples, wall_s=wall_s, seed=0, config=None,
                   stop_reason="measured", report=ev, source="measured")
 
 

@@ -117,7 +117,7 @@ def solve(
         violations=best.violations,
         history=out.history,
         evaluations=problem.evaluations,
-        dynamics_samples=problem.dynamics.samples,
+        dynamics_samples=problem.dynamics_samples,
         wall_s=wall,
         seed=seed,
         config=config,

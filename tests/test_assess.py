@@ -17,7 +17,7 @@ from liftmj.cost import Evaluation, Problem
 from liftmj.solve import Result, solve
 from liftmj.task import JOINTS, Task
 
-TINY = ga.GAConfig.default().replace(population=12, generations=4)
+TINY = ga.GAConfig.default().replace(population=12, generations=4, polish=None)
 G = 9.81  # m/s²
 #: Single-equivalent-extensor moment arm (m) and the share of body weight above L5/S1.
 EXTENSOR_ARM_M = 0.05

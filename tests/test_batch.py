@@ -19,7 +19,7 @@ from liftmj.pipeline import Outputs
 from liftmj.task import Task
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-TINY = GAConfig.default().replace(population=8, generations=2)
+TINY = GAConfig.default().replace(population=8, generations=2, polish=None)
 FAST = Outputs(video=False, plots=False, strength_limited=False)
 
 

@@ -28,7 +28,7 @@ from liftmj.prompts import QUESTIONS
 from liftmj.results import TIMESERIES_COLUMNS
 from liftmj.task import JOINTS, Load, Niosh, Subject, Task
 
-BUDGET = ("--generations", "3", "--population", "8")
+BUDGET = ("--generations", "3", "--population", "8", "--polish-evaluations", "0")
 FAST = (*BUDGET, "--no-video", "--no-plots")
 PLOTS = ("angles", "moments", "mur", "work", "energy", "load_path", "balance", "convergence")
 RESULT_FILES = {"results.json", "timeseries.csv", "trajectory.npz", "model.xml"}

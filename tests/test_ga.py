@@ -20,6 +20,11 @@ POLISH_F_TOL = 1e-10  # sphere after a Powell polish of the GA's best
 SPHERE_BOUNDS_10 = np.tile([-5.12, 5.12], (10, 1))
 
 
+def ga_only(**changes: object) -> GAConfig:
+    """The default GA without its local polish: these tests check the GA itself."""
+    return GAConfig.default(**{"polish": None, **changes})
+
+
 def sphere(x: np.ndarray) -> np.ndarray:
     """Sum of squares, (n, d) -> (n,)."""
     return np.sum(x**2, axis=1)
@@ -55,7 +60,7 @@ def rng(seed: int = 0) -> np.random.Generator:
 
 
 def test_sphere_10d_reaches_minimum():
-    cfg = GAConfig.default(generations=300, stall_generations=None)
+    cfg = ga_only(generations=300, stall_generations=None)
     res = minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
     assert isinstance(res, GAResult)
     assert res.x.shape == (10,)
@@ -65,7 +70,7 @@ def test_sphere_10d_reaches_minimum():
 
 
 def test_rastrigin_5d_within_margin():
-    cfg = GAConfig.default(population=60, generations=300, stall_generations=None)
+    cfg = ga_only(population=60, generations=300, stall_generations=None)
     res = minimize(rastrigin, SPHERE_BOUNDS_10[:5], config=cfg, rng=rng(0))
     assert res.f <= RASTRIGIN_MARGIN
     assert res.f < res.history[0].best
@@ -73,7 +78,7 @@ def test_rastrigin_5d_within_margin():
 
 def test_real_coded_variant_converges():
     for crossover, mutation in [("blx", "polynomial"), ("sbx", "gaussian"), (None, None)]:
-        cfg = GAConfig.default(encoding="real", crossover=crossover, mutation=mutation)
+        cfg = ga_only(encoding="real", crossover=crossover, mutation=mutation)
         res = minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(1))
         assert res.f < 0.1 * res.history[0].best
         assert np.all(res.x >= -5.12) and np.all(res.x <= 5.12)
@@ -83,7 +88,7 @@ def test_real_coded_variant_converges():
 @pytest.mark.parametrize("encoding", ["binary", "real"])
 def test_polish_does_not_worsen_and_respects_budget(method, encoding):
     budget = 150
-    base = GAConfig.default(encoding=encoding, generations=30)
+    base = ga_only(encoding=encoding, generations=30)
     plain = minimize(sphere, SPHERE_BOUNDS_10, config=base, rng=rng(2))
     cost = CountingCost(sphere)
     cfg = base.replace(polish=method, polish_evaluations=budget)
@@ -164,12 +169,12 @@ def test_decode_rejects_bad_shapes():
 @pytest.mark.parametrize(
     "cfg",
     [
-        GAConfig.default(generations=40),
-        GAConfig.default(generations=40, selection="roulette", scaling="linear"),
-        GAConfig.default(generations=40, selection="roulette", scaling="rank"),
-        GAConfig.default(generations=40, selection="roulette", scaling="none"),
-        GAConfig.default(generations=40, crossover="single_point", gray=False, elite=1),
-        GAConfig.default(generations=40, encoding="real", crossover="sbx"),
+        ga_only(generations=40),
+        ga_only(generations=40, selection="roulette", scaling="linear"),
+        ga_only(generations=40, selection="roulette", scaling="rank"),
+        ga_only(generations=40, selection="roulette", scaling="none"),
+        ga_only(generations=40, crossover="single_point", gray=False, elite=1),
+        ga_only(generations=40, encoding="real", crossover="sbx"),
     ],
 )
 def test_elitism_keeps_best_non_increasing(cfg):
@@ -183,8 +188,8 @@ def test_elitism_keeps_best_non_increasing(cfg):
 
 def test_same_seed_identical_different_seed_different():
     for cfg in (
-        GAConfig.default(generations=30),
-        GAConfig.default(encoding="real", generations=30),
+        ga_only(generations=30),
+        ga_only(encoding="real", generations=30),
     ):
         a = minimize(rastrigin, SPHERE_BOUNDS_10, config=cfg, rng=rng(7))
         b = minimize(rastrigin, SPHERE_BOUNDS_10, config=cfg, rng=rng(7))
@@ -204,12 +209,12 @@ def test_paper_preset_runs_and_matches_paper_numbers():
     assert len(res.history) == cfg.generations + 1
     assert np.isfinite(res.f) and res.f <= res.history[0].best
     # Premature convergence: the tuned default does much better on the same budget.
-    tuned = minimize(sphere, SPHERE_BOUNDS_10, config=GAConfig.default(), rng=rng(0))
+    tuned = minimize(sphere, SPHERE_BOUNDS_10, config=ga_only(), rng=rng(0))
     assert tuned.f < res.f
 
 
 def test_cost_called_once_per_generation_with_whole_population():
-    cfg = GAConfig.default(population=31, elite=3, generations=12, stall_generations=None)
+    cfg = ga_only(population=31, elite=3, generations=12, stall_generations=None)
     cost = CountingCost(sphere)
     res = minimize(cost, SPHERE_BOUNDS_10[:7], config=cfg, rng=rng(0))
     assert len(cost.shapes) == cfg.generations + 1 == len(res.history)
@@ -220,7 +225,7 @@ def test_cost_called_once_per_generation_with_whole_population():
 
 
 def test_stop_on_target():
-    cfg = GAConfig.default(generations=500, target=1e-2)
+    cfg = ga_only(generations=500, target=1e-2)
     res = minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
     assert res.stop_reason == "target"
     assert res.f <= 1e-2
@@ -229,19 +234,19 @@ def test_stop_on_target():
 
 
 def test_stop_on_stall():
-    cfg = GAConfig.default(generations=500, stall_generations=7)
+    cfg = ga_only(generations=500, stall_generations=7)
     res = minimize(lambda x: np.ones(x.shape[0]), SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
     assert res.stop_reason == "stalled"
     assert res.generations == 7 and len(res.history) == 8
     # A steadily improving run does not stall.
-    cfg = GAConfig.default(generations=60, stall_generations=30)
+    cfg = ga_only(generations=60, stall_generations=30)
     assert minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(0)).stop_reason == ("generations")
 
 
 def test_stop_on_generation_budget_and_zero_generations():
-    res = minimize(sphere, SPHERE_BOUNDS_10, config=GAConfig.default(generations=5), rng=rng(0))
+    res = minimize(sphere, SPHERE_BOUNDS_10, config=ga_only(generations=5), rng=rng(0))
     assert (res.stop_reason, res.generations, len(res.history)) == ("generations", 5, 6)
-    res = minimize(sphere, SPHERE_BOUNDS_10, config=GAConfig.default(generations=0), rng=rng(0))
+    res = minimize(sphere, SPHERE_BOUNDS_10, config=ga_only(generations=0), rng=rng(0))
     assert (res.generations, len(res.history), res.evaluations) == (0, 1, 40)
 
 
@@ -253,7 +258,7 @@ def test_nan_and_inf_costs_are_infeasible():
         f[x[:, 2] < -4.5] = -np.inf  # also treated as +inf
         return f
 
-    res = minimize(cost, SPHERE_BOUNDS_10, config=GAConfig.default(), rng=rng(0))
+    res = minimize(cost, SPHERE_BOUNDS_10, config=ga_only(), rng=rng(0))
     assert np.isfinite(res.f) and res.f < 0.5
     assert res.x[0] <= 1.5
     assert res.history[0].invalid > 0
@@ -263,7 +268,7 @@ def test_nan_and_inf_costs_are_infeasible():
 
 def test_all_nan_cost_does_not_crash():
     for cfg in (
-        GAConfig.default(generations=5),
+        ga_only(generations=5),
         GAConfig.paper(generations=5),
         GAConfig.default(generations=5, polish="nelder-mead"),
     ):
@@ -278,16 +283,16 @@ def test_all_nan_cost_does_not_crash():
 def test_any_gene_count_and_initial_seeds():
     for d in (1, 3, 37):
         bounds = np.column_stack([-np.ones(d), 2.0 * np.ones(d)])
-        res = minimize(shifted_sphere, bounds, config=GAConfig.default(generations=10), rng=rng(0))
+        res = minimize(shifted_sphere, bounds, config=ga_only(generations=10), rng=rng(0))
         assert res.x.shape == (d,)
     # Seeding the exact optimum: generation 0 already contains it (real encoding, no rounding).
     bounds = np.tile([-1.0, 2.0], (5, 1))
     seeds = np.array([[0.3] * 5, [5.0] * 5])  # the second is clipped to the bounds
-    cfg = GAConfig.default(encoding="real", generations=3)
+    cfg = ga_only(encoding="real", generations=3)
     res = minimize(shifted_sphere, bounds, config=cfg, rng=rng(0), initial=seeds)
     assert res.history[0].best == 0.0 and res.f == 0.0
     # Binary: the seed is quantised onto the grid (within half a step per gene).
-    cfg = GAConfig.default(generations=0, bits_per_gene=10)
+    cfg = ga_only(generations=0, bits_per_gene=10)
     res = minimize(shifted_sphere, bounds, config=cfg, rng=rng(0), initial=seeds[:1])
     step = 3.0 / (2**10 - 1)
     assert np.all(np.abs(res.x - 0.3) <= 0.5 * step + 1e-12)
@@ -300,7 +305,7 @@ def test_progress_callback_called_every_generation():
     res = minimize(
         sphere,
         SPHERE_BOUNDS_10,
-        config=GAConfig.default(generations=9),
+        config=ga_only(generations=9),
         rng=rng(0),
         progress=lambda i, f: seen.append((i, f)),
     )
@@ -309,7 +314,7 @@ def test_progress_callback_called_every_generation():
 
 
 def test_odd_population_without_elitism():
-    cfg = GAConfig.default(population=7, elite=0, generations=5)
+    cfg = ga_only(population=7, elite=0, generations=5)
     cost = CountingCost(sphere)
     minimize(cost, SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
     assert set(cost.shapes) == {(7, 10)}

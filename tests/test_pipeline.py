@@ -19,7 +19,7 @@ from liftmj import assess, ga, pipeline, plots, render, results, verify
 from liftmj.pipeline import Outputs
 from liftmj.task import JOINTS, Task
 
-TINY = ga.GAConfig.default().replace(population=12, generations=4)
+TINY = ga.GAConfig.default().replace(population=12, generations=4, polish=None)
 NO_VIDEO = Outputs(video=False)
 FAST = Outputs(video=False, plots=False)
 SECTIONS = ("verification", "lowback", "niosh", "balance", "verdict")

@@ -18,7 +18,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def result() -> Result:
     """A quick (not converged) solution of the paper's sample task."""
-    config = ga.GAConfig.default().replace(population=10, generations=3)
+    config = ga.GAConfig.default().replace(population=10, generations=3, polish=None)
     return solve(Task.sample(), seed=0, ga_config=config)
 
 

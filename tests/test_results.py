@@ -22,7 +22,7 @@ from liftmj import model as lm
 from liftmj.solve import Result, solve
 from liftmj.task import JOINTS, Task
 
-TINY = ga.GAConfig.default().replace(population=12, generations=4)
+TINY = ga.GAConfig.default().replace(population=12, generations=4, polish=None)
 #: The saved model must reproduce the saved inverse dynamics to this, relative to the peak.
 INVERSE_RTOL = 1e-9
 #: Work integrals recomputed from the csv (written at full precision) agree to rounding.

@@ -14,7 +14,7 @@ from liftmj.solve import REPORT_RATE_HZ, Result, report_problem, solve
 from liftmj.task import Task
 
 #: A small GA budget: the whole module runs in about a second.
-TINY = ga.GAConfig.default().replace(population=12, generations=4)
+TINY = ga.GAConfig.default().replace(population=12, generations=4, polish=None)
 #: The optimiser's J and the reported J come from the same cost, through batches of
 #: different size; batching is per-sample exact.
 SAME_COST_RTOL = 1e-12

@@ -16,7 +16,7 @@ from liftmj.cost import Problem
 from liftmj.solve import Result, solve
 from liftmj.task import JOINTS, Load, Task
 
-TINY = ga.GAConfig.default().replace(population=12, generations=4)
+TINY = ga.GAConfig.default().replace(population=12, generations=4, polish=None)
 #: The discrete-exact replay must reproduce the plan to this (rad), as documented.
 DISCRETE_TOL_RAD = 1e-8
 #: Halving the RK4 step must shrink the continuous replay's error at least this much
@@ -46,7 +46,9 @@ def easy_task(sample_task: Task) -> Task:
 
 @pytest.fixture(scope="module")
 def easy(easy_task: Task) -> Result:
-    return solve(easy_task, seed=0, ga_config=TINY)
+    # A short GA plus a brief polish: an optimum well inside the subject's strength.
+    return solve(easy_task, seed=0,
+                 ga_config=TINY.replace(polish="l-bfgs-b", polish_evaluations=600))
 
 
 @pytest.fixture(scope="module")
