@@ -215,6 +215,27 @@ class InverseDynamics:
         )
 
 
+def inverse_loop(
+    model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray
+) -> np.ndarray:
+    """Plain `mj_inverse`, one state at a time (the slow, exact reference path).
+
+    Args:
+        model: Any model; its option flags (e.g. `invdiscrete`) apply.
+        qpos, qvel, qacc: (k, nq), (k, nv), (k, nv) states.
+
+    Returns:
+        (k, nv) qfrc_inverse.
+    """
+    data = mujoco.MjData(model)
+    out = np.empty((len(qpos), model.nv))
+    for i in range(len(qpos)):
+        data.qpos[:], data.qvel[:], data.qacc[:] = qpos[i], qvel[i], qacc[i]
+        mujoco.mj_inverse(model, data)
+        out[i] = data.qfrc_inverse
+    return out
+
+
 def joint_reactions(
     model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray
 ) -> np.ndarray:

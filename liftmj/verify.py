@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 
 from liftmj import model as lmodel
+from liftmj.dynamics import inverse_loop
 from liftmj.strength import JointStrength
 from liftmj.task import JOINTS
 from liftmj.trajectory import Planner
@@ -140,13 +141,7 @@ def discrete_torques(
     v[1:] = np.diff(q, axis=0) / h
     a = np.diff(v, axis=0) / h
     m = _stepping_model(model, h, mujoco.mjtIntegrator.mjINT_EULER)
-    data = mujoco.MjData(m)
-    tau = np.empty_like(a)
-    for n in range(len(a)):
-        data.qpos[:], data.qvel[:], data.qacc[:] = q[n], v[n], a[n]
-        mujoco.mj_inverse(m, data)
-        tau[n] = data.qfrc_inverse
-    return t, q, v, tau, h
+    return t, q, v, inverse_loop(m, q[:-1], v[:-1], a), h
 
 
 def replay_discrete(
@@ -211,12 +206,8 @@ def replay_continuous(
     m = copy.copy(model)
     data = mujoco.MjData(m)
     act = _actuator_ids(m)
-    tau = np.empty_like(kin.angle)
     q_all = lmodel.paper_to_qpos(kin.angle)
-    for i in range(len(stage_t)):
-        data.qpos[:], data.qvel[:], data.qacc[:] = q_all[i], kin.velocity[i], kin.acceleration[i]
-        mujoco.mj_inverse(m, data)
-        tau[i] = data.qfrc_inverse
+    tau = inverse_loop(m, q_all, kin.velocity, kin.acceleration)
     n = len(t) - 1
     tau0, tau_mid, tau1 = tau[:n], tau[n:2 * n], tau[2 * n:]
 
@@ -257,12 +248,7 @@ def check_saved(model: mujoco.MjModel, npz: Any, report: Any) -> dict[str, Any]:
         npz: The folder's trajectory.npz (time, qpos, qvel, qacc, qfrc_inverse).
         report: The optimum re-evaluated from the saved genes (`Result.report`).
     """
-    data = mujoco.MjData(model)
-    tau = np.empty_like(npz["qfrc_inverse"])
-    for i in range(len(tau)):
-        data.qpos[:], data.qvel[:], data.qacc[:] = npz["qpos"][i], npz["qvel"][i], npz["qacc"][i]
-        mujoco.mj_inverse(model, data)
-        tau[i] = data.qfrc_inverse
+    tau = inverse_loop(model, npz["qpos"], npz["qvel"], npz["qacc"])
     saved = npz["qfrc_inverse"]
     moment_rel = float(np.max(np.abs(tau - saved)) / max(np.max(np.abs(saved)), 1e-12))
     angle = float(np.max(np.abs(lmodel.paper_to_qpos(report.angle) - npz["qpos"])))
