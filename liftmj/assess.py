@@ -1,8 +1,8 @@
 """Ergonomic assessment of a simulated lift: low back, NIOSH, balance and verdicts.
 
 Takes the optimum's time histories (a `liftmj.cost.Evaluation`) and applies the formulas of
-`liftmj.ergonomics` to them, giving the results.json sections `lowback`, `niosh`, `balance`
-and `verdict`, and extra time-history columns for timeseries.csv.
+`liftmj.ergonomics` and `liftmj.niosh` to them, giving the results.json sections `lowback`,
+`niosh`, `balance` and `verdict`, and extra time-history columns for timeseries.csv.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from liftmj import anthropometry, ergonomics
+from liftmj import anthropometry, ergonomics, niosh
 from liftmj.cost import Evaluation
 from liftmj.task import JOINTS, Task
 
@@ -46,7 +46,7 @@ def assess(task: Task, ev: Evaluation) -> tuple[dict[str, Any], dict[str, np.nda
                      "into the trunk, so this is a hip-level estimate of L5/S1"),
     )
     grip = ev.kinetics.load * 100.0  # cm; the ankle is at x = 0, the floor at z = 0
-    nio = ergonomics.niosh(
+    nio = niosh.niosh(
         load_kg=task.load.mass_kg,
         origin_H_cm=abs(grip[0, 0]), origin_V_cm=grip[0, 1],
         dest_H_cm=abs(grip[-1, 0]), dest_V_cm=grip[-1, 1],

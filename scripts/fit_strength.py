@@ -25,7 +25,8 @@ Source surfaces:
   four arm directions; a = (F − 1)/s per direction, s = (1 + 1/k)/ωmax.
 
 Angle ranges: hip/knee/ankle = AAOS range of motion ∩ the range where the cosine is at least
-cos_min of its peak (c3 ± acos(cos_min)/c2, a documented choice in the sources file); shoulder/elbow = the tabulated angles. Velocity ranges from the sources file.
+cos_min of its peak (c3 ± acos(cos_min)/c2, a documented choice in the sources file);
+shoulder/elbow = the tabulated angles. Velocity ranges from the sources file.
 Weighted least squares with trapezoid weights (continuous L2 over the fit rectangle).
 
 Usage::

@@ -404,7 +404,8 @@ def test_cli_measure_and_predict(lift, tmp_path):
         assert (tmp_path / "m" / name).is_file()
     assert not (tmp_path / "m" / "convergence.png").exists()
     done = _liftmj("measure", str(csv_path), "--out", "mp", "--predict", "--no-video",
-                   "--no-plots", "--generations", "2", "--population", "8", "--polish-evaluations", "0", cwd=tmp_path)
+                   "--no-plots", "--generations", "2", "--population", "8",
+                   "--polish-evaluations", "0", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "moment difference" in done.stdout
     for name in ("measured/results.json", "predicted/results.json", "comparison.json",

@@ -1,0 +1,277 @@
+"""What runs the cases: `Job` (one case's work, picklable), the `Executor` interface, and its
+two implementations, `LocalExecutor` (a spawned local process pool) and `DaskExecutor` (a Dask
+distributed cluster, optional extra `liftmj[dask]`).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import dataclasses
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, Protocol
+
+from liftmj.batch.plan import Case, _fail, _one_line
+from liftmj.batch.summary import Row
+from liftmj.ga import GAConfig
+from liftmj.pipeline import Outputs
+
+#: Environment variables that size the BLAS / OpenMP thread pools of a worker process.
+_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+               "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """Everything a worker needs to run one case (picklable).
+
+    Attributes:
+        case: The case (with a valid task).
+        out_dir: Absolute path of the case folder to write.
+        seed: GA seed.
+        ga_config: GA settings (None: default).
+        outputs: Which outputs to write.
+        nthread: Threads of the case's batched dynamics (and BLAS).
+    """
+
+    case: Case
+    out_dir: str
+    seed: int
+    ga_config: GAConfig | None
+    outputs: Outputs
+    nthread: int
+
+
+class Future(Protocol):
+    """What `Executor.submit` returns (concurrent.futures and Dask futures both fit)."""
+
+    def result(self, timeout: float | None = None) -> Any: ...
+
+    def cancel(self) -> bool: ...
+
+
+class Executor(Protocol):
+    """What runs the cases: submit work, collect it as it completes.
+
+    `run_plan` owns no pool of its own; everything that differs between a local process pool
+    and a cluster lives behind this interface.
+    """
+
+    def threads_per_case(self, cases: int) -> int:
+        """Threads each case may use (its batched dynamics and BLAS), given `cases` to run."""
+        ...
+
+    def submit(self, fn: Callable[[Job], Row], job: Job) -> Future:
+        """Start `fn(job)`; returns a future of its row."""
+        ...
+
+    def as_completed(self, futures: Iterable[Future]) -> Iterator[Future]:
+        """Yield the futures as they finish."""
+        ...
+
+    def started(self) -> set[str]:
+        """Folders of the cases whose worker began running them (for crash attribution)."""
+        ...
+
+    def recover(self) -> None:
+        """Make the executor usable again after a worker crash broke it."""
+        ...
+
+    def stop(self) -> None:
+        """Cancel pending work and stop running work now (Ctrl-C)."""
+        ...
+
+    def close(self) -> None:
+        """Release the executor's resources."""
+        ...
+
+
+_started_queue: Any = None
+
+
+def _init_worker(started: Any, nthread: int) -> None:
+    """Local pool worker: Ctrl-C is the main process's to handle; cap native threads."""
+    global _started_queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _started_queue = started
+    for name in _THREAD_ENV:
+        os.environ[name] = str(nthread)
+
+
+def _tracked(fn: Callable[[Job], Row], job: Job) -> Row:
+    if _started_queue is not None:
+        _started_queue.put(job.case.folder)
+    return fn(job)
+
+
+@contextlib.contextmanager
+def _thread_env(nthread: int) -> Iterator[None]:
+    """Spawned workers inherit the environment: size their BLAS pools before they start."""
+    saved = {name: os.environ.get(name) for name in _THREAD_ENV}
+    try:
+        for name in _THREAD_ENV:
+            os.environ.setdefault(name, str(nthread))
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+class LocalExecutor:
+    """A local process pool (`concurrent.futures.ProcessPoolExecutor`, spawn context).
+
+    Spawned (not forked) workers are safe with MuJoCo's and BLAS's threads. Each case gets
+    `cpu_count // workers` threads (at least 1). A crashed worker process breaks the pool;
+    `recover` makes a new one.
+    """
+
+    def __init__(self, workers: int | None = None, *, context: str = "spawn") -> None:
+        cpus = os.cpu_count() or 1
+        if workers is None:
+            workers = cpus
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise _fail("workers", workers, "a whole number of worker processes >= 1")
+        self.workers = workers
+        self._cpus = cpus
+        self._context = multiprocessing.get_context(context)
+        self._pool: cf.ProcessPoolExecutor | None = None
+        self._queue: Any = None
+        self._started: set[str] = set()
+        self._nthread = max(1, cpus // workers)
+
+    def threads_per_case(self, cases: int) -> int:
+        self._nthread = max(1, self._cpus // max(1, min(self.workers, cases)))
+        return self._nthread
+
+    def _ensure(self) -> cf.ProcessPoolExecutor:
+        if self._pool is None:
+            self._queue = self._context.SimpleQueue()  # put() writes at once: no lost message
+            self._pool = cf.ProcessPoolExecutor(
+                self.workers, mp_context=self._context, initializer=_init_worker,
+                initargs=(self._queue, self._nthread),
+            )
+        return self._pool
+
+    def submit(self, fn: Callable[[Job], Row], job: Job) -> Future:
+        pool = self._ensure()
+        with _thread_env(self._nthread):  # the pool spawns its processes inside submit
+            return pool.submit(_tracked, fn, job)
+
+    def as_completed(self, futures: Iterable[Future]) -> Iterator[Future]:
+        return cf.as_completed(futures)  # type: ignore[arg-type]
+
+    def started(self) -> set[str]:
+        if self._queue is not None:
+            with contextlib.suppress(OSError, ValueError, EOFError):
+                while not self._queue.empty():
+                    self._started.add(self._queue.get())
+        return set(self._started)
+
+    def recover(self) -> None:
+        self.started()
+        self._discard(kill=True)
+        self._started.clear()
+
+    def stop(self) -> None:
+        self._discard(kill=True)
+
+    def close(self) -> None:
+        self._discard(kill=False)
+
+    def _discard(self, *, kill: bool) -> None:
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            if kill:
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    with contextlib.suppress(Exception):
+                        proc.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
+        if self._queue is not None:
+            with contextlib.suppress(Exception):
+                self._queue.close()
+            self._queue = None
+
+    def __enter__(self) -> LocalExecutor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class DaskExecutor:
+    """A Dask distributed cluster (optional extra `liftmj[dask]`).
+
+    The output folder must be on a file system that the workers share with this process,
+    at the same path. Each case runs in one Dask worker thread with `nthread` threads of its
+    own (default 1: size the cluster's parallelism with the workers' `--nthreads`). Dask
+    itself retries a case whose worker died; one that keeps killing workers fails with
+    `KilledWorker`, which becomes its error row.
+
+    Args:
+        address: Scheduler address (`tcp://HOST:PORT`), or an existing `distributed.Client`.
+        nthread: Threads per case.
+    """
+
+    def __init__(self, address: Any, *, nthread: int = 1) -> None:
+        try:
+            import distributed
+        except ImportError:
+            raise ValueError(
+                "scheduler: the Dask executor needs dask.distributed; install it with "
+                "pip install 'liftmj[dask]'"
+            ) from None
+        self._distributed = distributed
+        if isinstance(address, distributed.Client):
+            self.client, self._own = address, False
+        else:
+            if not isinstance(address, str) or not address:
+                raise _fail("scheduler", address, "a scheduler address such as tcp://HOST:8786")
+            try:
+                self.client = distributed.Client(address, timeout=30)
+            except (OSError, TimeoutError) as e:
+                raise ValueError(
+                    f"scheduler = {address!r} is unreachable: {_one_line(e)}"
+                ) from None
+            self._own = True
+        self.nthread = nthread
+        self._futures: list[Any] = []
+
+    def threads_per_case(self, cases: int) -> int:
+        return self.nthread
+
+    def submit(self, fn: Callable[[Job], Row], job: Job) -> Future:
+        future = self.client.submit(fn, job, pure=False,
+                                    key=f"liftmj-case-{job.case.folder}-{os.urandom(4).hex()}")
+        self._futures.append(future)
+        return future
+
+    def as_completed(self, futures: Iterable[Future]) -> Iterator[Future]:
+        return iter(self._distributed.as_completed(list(futures)))
+
+    def started(self) -> set[str]:
+        return set()
+
+    def recover(self) -> None:
+        pass
+
+    def stop(self) -> None:
+        with contextlib.suppress(Exception):
+            self.client.cancel(self._futures, force=True)
+        self._futures = []
+
+    def close(self) -> None:
+        self._futures = []
+        if self._own:
+            self.client.close()
+
+    def __enter__(self) -> DaskExecutor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

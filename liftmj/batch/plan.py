@@ -1,0 +1,381 @@
+"""Batch studies: many lifting cases from one plan, on a process pool or a Dask cluster.
+
+A plan is a TOML file with three tables (`liftmj batch PLAN.toml`):
+
+    [defaults]                  # a case in exactly the case-file format (`liftmj.task`)
+    subject = { mass_kg = 73.0, stature_m = 1.741 }
+
+    [grid]                      # every combination is a case
+    "load.mass_kg" = [6.8, 13.6]
+    "lift.duration_s" = [2.0, 4.0]
+    "lift.start_deg" = [[50, 5, 15, 40, 145], [80, 180, 40, 50, 170]]
+    [grid.labels]               # optional: names for the values of a grid key
+    "lift.start_deg" = ["squat", "stoop"]
+
+    [[cases]]                   # explicit cases, each overriding the defaults
+    name = "heavy-slow"
+    load = { mass_kg = 20.5 }
+    lift = { duration_s = 6.0 }
+
+Rules:
+
+- Grid keys are case-file keys, dotted where the case file nests (`"subject.mass_kg"`; TOML
+  dotted keys without quotes work too). A key may also name a whole table (`"subject"`)
+  with tables as values, which are merged into the defaults. Every grid value is a
+  non-empty list; a one-element list fixes a value for that grid. `[[grid]]` (an array of
+  grid tables) gives several factorials over the same defaults, e.g. one per gender.
+- A grid case is named from its values, in key order: `mass_kg=6.8_duration_s=2_start_deg=
+  stoop` (the last part of each dotted key, the full key where two keys share it; the label
+  where `labels` gives one). Explicit cases are named by their `name`.
+- Every case is validated before anything runs or is written. *Structural* errors abort the
+  whole plan with a ValueError (nothing is written): unknown keys anywhere (with a
+  did-you-mean), a grid value that is not a non-empty list, labels that do not match their
+  grid key, a case without a name, duplicate case names, a plan with no cases. A case whose
+  *values* are invalid (a negative mass, a posture outside the joint ranges, ...) becomes an
+  `error` row of the summary and the other cases run.
+- `strength.coefficients` paths are relative to the plan file's folder.
+
+A case's folder (`Case.folder`) is its name made safe and unique (`safe_folder`, `_folders`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import itertools
+import os
+import re
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from liftmj import task as ltask
+from liftmj.task import Task
+
+_PLAN_KEYS = ("defaults", "grid", "cases")
+_RESERVED_FOLDERS = {"summary.csv", "summary.json", "con", "prn", "aux", "nul",
+                     *(f"com{i}" for i in range(1, 10)), *(f"lpt{i}" for i in range(1, 10))}
+_MAX_FOLDER = 96
+
+
+def _fail(field: str, value: Any, accepted: str) -> ValueError:
+    return ltask._fail(field, value, accepted)
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One case of a plan.
+
+    Attributes:
+        name: The case name (from the grid values or the explicit `name`).
+        folder: Its safe, unique folder name under the output folder.
+        data: The case in the case-file form, as given (defaults merged with its overrides).
+        task: The validated task, or None if its values are invalid.
+        error: Why the values are invalid (one line), or None.
+        labels: Grid key -> label of this case's value, for labelled grid keys.
+    """
+
+    name: str
+    folder: str
+    data: dict[str, Any]
+    task: Task | None
+    error: str | None = None
+    labels: dict[str, str] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """The validated cases of a batch study (see the module docstring for the format)."""
+
+    cases: tuple[Case, ...]
+    source: str | None = None
+
+    @property
+    def invalid(self) -> tuple[Case, ...]:
+        """Cases whose values are invalid (they become error rows)."""
+        return tuple(c for c in self.cases if c.task is None)
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> Plan:
+        """Read and validate a plan file.
+
+        Raises:
+            ValueError: the file is missing or not TOML, or the plan is structurally invalid.
+        """
+        try:
+            with open(path, "rb") as f:
+                data = tomllib.load(f)
+        except FileNotFoundError:
+            raise _fail("plan file", os.fspath(path), "an existing TOML file") from None
+        except IsADirectoryError:
+            raise _fail("plan file", os.fspath(path), "a TOML file, not a folder") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"plan file {os.fspath(path)!r} is not valid TOML: {e}") from None
+        return cls.from_dict(data, base_dir=Path(path).resolve().parent,
+                             source=os.fspath(path))
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, base_dir: str | os.PathLike[str] = ".",
+                  source: str | None = None) -> Plan:
+        """Validate a plan given as a dict (the parsed TOML).
+
+        Raises:
+            ValueError: the plan is structurally invalid (one line naming the field).
+        """
+        if not isinstance(data, Mapping):
+            raise _fail("plan", data, "a table with [defaults], [grid] and [[cases]]")
+        _check_plan_keys(data)
+        base = Path(base_dir)
+        defaults = data.get("defaults", {})
+        _check_case_keys("defaults", defaults)
+        grids = _grids(data.get("grid"))
+        explicit = data.get("cases", [])
+        if not isinstance(explicit, list) or not all(isinstance(c, dict) for c in explicit):
+            raise _fail("cases", explicit, "an array of tables ([[cases]]), each with a name")
+        if not grids and not explicit:
+            raise ValueError("plan has no cases: expected a [grid] table or [[cases]] entries")
+
+        named: list[tuple[str, dict[str, Any], dict[str, str]]] = []
+        short = _short_keys([key for grid in grids for key in grid.keys])
+        for grid in grids:
+            for combo in itertools.product(*(range(len(v)) for v in grid.values)):
+                override: dict[str, Any] = {}
+                parts, labels = [], {}
+                for key, values, names, i in zip(grid.keys, grid.values, grid.labels, combo,
+                                                 strict=True):
+                    _deep_merge(override, _nest(key, values[i]))
+                    text = names[i] if names is not None else _format_value(values[i])
+                    if names is not None:
+                        labels[key] = names[i]
+                    parts.append(f"{short[key]}={text}")
+                named.append(("_".join(parts), override, labels))
+        for i, case in enumerate(explicit):
+            case = dict(case)
+            name = case.pop("name", None)
+            field = f"cases[{i}].name"
+            if not isinstance(name, str) or not name.strip():
+                raise _fail(field, name, "a non-empty string naming the case")
+            _check_case_keys(f"cases[{i}] ({name!r})", case)
+            named.append((name.strip(), case, {}))
+
+        seen: dict[str, int] = {}
+        for i, (name, _, _) in enumerate(named):
+            if name in seen:
+                raise _fail("case name", name, "unique case names (two cases share this name)")
+            seen[name] = i
+        folders = _folders([name for name, _, _ in named])
+        cases = []
+        for (name, override, labels), folder in zip(named, folders, strict=True):
+            merged = _deep_merge(_deep_copy(defaults), override)
+            _resolve_paths(merged, base)
+            try:
+                task, error = Task.from_dict(_deep_copy(merged)), None
+            except (ValueError, TypeError) as e:
+                task, error = None, _one_line(e)
+            cases.append(Case(name=name, folder=folder, data=merged, task=task, error=error,
+                              labels=labels))
+        return cls(cases=tuple(cases), source=source)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Grid:
+    keys: tuple[str, ...]
+    values: tuple[list[Any], ...]
+    labels: tuple[list[str] | None, ...]
+
+
+def _check_plan_keys(data: Mapping[str, Any]) -> None:
+    for key in data:
+        if key not in _PLAN_KEYS:
+            close = difflib.get_close_matches(key, _PLAN_KEYS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(f"unknown plan key {key!r}{hint}; accepted: " + ", ".join(_PLAN_KEYS))
+
+
+def _check_case_keys(where: str, data: Any) -> None:
+    """Unknown case-file keys are structural errors (reuses the case-file schema)."""
+    if not isinstance(data, dict):
+        raise _fail(where, data, "a table in the case-file format")
+    try:
+        ltask._check_keys("", data, ltask._SCHEMA)
+    except ValueError as e:
+        raise ValueError(f"{where}: {e}") from None
+
+
+def _grids(raw: Any) -> list[_Grid]:
+    if raw is None:
+        return []
+    if isinstance(raw, dict):
+        return [_grid("grid", raw)]
+    if isinstance(raw, list) and raw and all(isinstance(g, dict) for g in raw):
+        return [_grid(f"grid[{i}]", g) for i, g in enumerate(raw)]
+    raise _fail("grid", raw, "a table ([grid]) or an array of tables ([[grid]]) of key = [values]")
+
+
+def _grid(where: str, raw: dict[str, Any]) -> _Grid:
+    raw = dict(raw)
+    labels_raw = raw.pop("labels", {})
+    entries: dict[str, Any] = {}
+    _flatten_grid(where, "", raw, ltask._SCHEMA, entries)
+    if not entries:
+        raise _fail(where, raw, "at least one case-file key = [values]")
+    keys = list(entries)
+    for a, b in itertools.combinations(keys, 2):
+        if a.startswith(b + ".") or b.startswith(a + "."):
+            raise _fail(f"{where}.{a!r}", entries[a], f"a key that does not overlap {b!r}")
+    values = []
+    for key in keys:
+        v = entries[key]
+        if not isinstance(v, list) or not v:
+            raise _fail(f"{where}.{key!r}", v, "a non-empty list of values (one case per value)")
+        if ltask._SCHEMA.get(key) is not None:  # a whole table: its values are tables
+            for i, item in enumerate(v):
+                _check_case_keys(f"{where}.{key!r}[{i}]", {key: item})
+        values.append(v)
+    if not isinstance(labels_raw, dict):
+        raise _fail(f"{where}.labels", labels_raw, "a table of grid key = [labels]")
+    flat_labels: dict[str, Any] = {}
+    _flatten_labels("", labels_raw, flat_labels)
+    labels: list[list[str] | None] = []
+    for key in flat_labels:
+        if key not in entries:
+            close = difflib.get_close_matches(key, keys, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(f"unknown key {where}.labels.{key!r}{hint}; accepted: grid keys "
+                             + ", ".join(keys))
+    for key, v in zip(keys, values, strict=True):
+        names = flat_labels.get(key)
+        if names is None:
+            labels.append(None)
+            continue
+        field = f"{where}.labels.{key!r}"
+        if (not isinstance(names, list) or len(names) != len(v)
+                or not all(isinstance(n, str) and n.strip() for n in names)):
+            raise _fail(field, names, f"a list of {len(v)} non-empty strings, one per value")
+        if len(set(names)) != len(names):
+            raise _fail(field, names, "distinct labels")
+        labels.append([n.strip() for n in names])
+    return _Grid(tuple(keys), tuple(values), tuple(labels))
+
+
+def _flatten_grid(where: str, prefix: str, data: dict[str, Any], schema: dict[str, Any],
+                  out: dict[str, Any]) -> None:
+    """Grid entries by dotted key, checked against the case-file schema."""
+    for key, value in data.items():
+        parts = key.split(".")
+        node: Any = schema
+        path = prefix
+        for j, part in enumerate(parts):
+            if not isinstance(node, dict):
+                raise ValueError(
+                    f"unknown key {where}.{path + '.'.join(parts[j:])!r}: "
+                    f"{path.rstrip('.')!r} is a value, not a table"
+                )
+            if part not in node:
+                close = difflib.get_close_matches(part, list(node), n=1)
+                hint = f" (did you mean {where}.{path + close[0]!r}?)" if close else ""
+                raise ValueError(f"unknown key {where}.{path + part!r}{hint}; accepted: "
+                                 + ", ".join(path + k for k in node))
+            node = node[part]
+            path = f"{path}{part}."
+        full = path.rstrip(".")
+        if isinstance(value, dict) and isinstance(node, dict):
+            _flatten_grid(where, path, value, node, out)  # TOML dotted keys (unquoted)
+        else:
+            if full in out:
+                raise _fail(f"{where}.{full!r}", value, "one entry per grid key")
+            out[full] = value
+
+
+def _flatten_labels(prefix: str, data: dict[str, Any], out: dict[str, Any]) -> None:
+    for key, value in data.items():
+        if isinstance(value, dict):
+            _flatten_labels(f"{prefix}{key}.", value, out)
+        else:
+            out[prefix + key] = value
+
+
+def _nest(dotted: str, value: Any) -> dict[str, Any]:
+    out: Any = value
+    for part in reversed(dotted.split(".")):
+        out = {part: out}
+    return out
+
+
+def _deep_copy(data: Any) -> Any:
+    if isinstance(data, dict):
+        return {k: _deep_copy(v) for k, v in data.items()}
+    if isinstance(data, list):
+        return [_deep_copy(v) for v in data]
+    return data
+
+
+def _deep_merge(base: dict[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    """Merge override into base (in place): tables merge key by key, values replace."""
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _deep_merge(base[key], value)
+        else:
+            base[key] = _deep_copy(value)
+    return base
+
+
+def _resolve_paths(data: dict[str, Any], base: Path) -> None:
+    strength = data.get("strength")
+    if isinstance(strength, dict) and isinstance(strength.get("coefficients"), str):
+        path = Path(strength["coefficients"]).expanduser()
+        if not path.is_absolute():
+            strength["coefficients"] = os.fspath(base / path)
+
+
+def _short_keys(keys: list[str]) -> dict[str, str]:
+    """The last part of each dotted key, or the whole key where two keys share that part."""
+    unique = list(dict.fromkeys(keys))
+    last = [k.rsplit(".", 1)[-1] for k in unique]
+    return {k: (s if last.count(s) == 1 else k) for k, s in zip(unique, last, strict=True)}
+
+
+def _format_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return str(int(value)) if value.is_integer() and abs(value) < 1e15 else repr(value)
+    if isinstance(value, list):
+        return ",".join(_format_value(v) for v in value)
+    if isinstance(value, dict):
+        return ",".join(f"{k}={_format_value(v)}" for k, v in value.items())
+    return str(value)
+
+
+def safe_folder(name: str) -> str:
+    """A case name as a safe folder name: no separators, no `..`, no leading dot."""
+    s = re.sub(r"[^A-Za-z0-9._,=+-]+", "_", name)
+    s = re.sub(r"\.{2,}", ".", s).strip("._-") or "case"
+    if s.lower() in _RESERVED_FOLDERS or s.lower().split(".")[0] in _RESERVED_FOLDERS:
+        s = "case-" + s
+    if len(s) > _MAX_FOLDER:
+        digest = hashlib.sha1(name.encode("utf-8")).hexdigest()[:10]
+        s = s[: _MAX_FOLDER - 11].rstrip("._-") + "-" + digest
+    return s
+
+
+def _folders(names: list[str]) -> list[str]:
+    """Safe folder names, unique also on case-insensitive file systems."""
+    used: set[str] = set()
+    out = []
+    for name in names:
+        base = safe_folder(name)
+        folder, n = base, 1
+        while folder.lower() in used:
+            n += 1
+            folder = f"{base}-{n}"
+        used.add(folder.lower())
+        out.append(folder)
+    return out
+
+
+def _one_line(e: BaseException) -> str:
+    text = " ".join(str(e).split()) or repr(e)
+    return text if isinstance(e, ValueError) else f"{type(e).__name__}: {text}"

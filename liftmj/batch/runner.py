@@ -1,0 +1,232 @@
+"""Running a plan: `run_case` (one case, in a worker) and `run_plan` (every case, then the
+summary).
+
+Each case is written by `liftmj.pipeline.run` to `OUT/<folder>/` (atomically: a temporary
+`.<folder>.partial-*` folder renamed when complete); the folder is the case name made safe
+(letters, digits and `._,=+-` only; no leading dot, no `..`, no separators; unique). The
+summary, `summary.csv` and `summary.json`, has one row per case (see `ROW_COLUMNS`). A
+case is *complete* when its folder holds a `results.json` for the same task; `resume=True`
+skips complete cases and takes their rows from the saved `results.json`. Failed cases leave
+no folder, so a resumed batch retries them.
+
+Every case runs with the same `seed` (so cases differ only in their inputs, and a case gives
+the same result on any executor). `Executor` is the interface to what runs the cases:
+`LocalExecutor` (a local process pool) or `DaskExecutor` (a Dask distributed cluster).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import json
+import os
+import re
+import shutil
+import time
+from collections.abc import Callable
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any
+
+from liftmj.batch.executors import Executor, Job, LocalExecutor
+from liftmj.batch.plan import Case, Plan, _fail, _one_line
+from liftmj.batch.summary import BatchSummary, Row, _case_row, _error_row, _get, result_columns
+from liftmj.ga import GAConfig
+from liftmj.pipeline import Outputs
+
+Progress = Callable[[int, int, str], None]
+_DEFAULT_OUTPUTS = Outputs()
+
+
+def run_case(job: Job) -> Row:
+    """Run one case and return its summary row; every exception becomes an error row."""
+    from liftmj import pipeline
+
+    start = time.perf_counter()
+    case = job.case
+    try:
+        if case.task is None:
+            raise ValueError(case.error or "invalid case")
+        results = pipeline.run(case.task, job.out_dir, seed=job.seed, ga_config=job.ga_config,
+                               outputs=job.outputs, nthread=job.nthread)
+    except Exception as e:
+        return _error_row(case, job.seed, _one_line(e), time.perf_counter() - start)
+    row = _case_row(case, job.seed)
+    row.update(result_columns(results))
+    row.update(status="ok", wall_s=time.perf_counter() - start)
+    return row
+
+
+def _complete_row(case: Case, folder: Path, seed: int) -> Row | None:
+    """The row of a complete case folder (results.json for the same task), else None."""
+    try:
+        saved = json.loads((folder / "results.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if case.task is None or not isinstance(saved, dict):
+        return None
+    if saved.get("task") != json.loads(json.dumps(case.task.to_dict())):
+        return None  # the plan changed this case since: run it again
+    row = _case_row(case, _get(saved, "optimizer", "seed") if "optimizer" in saved else seed)
+    row.update(result_columns(saved))
+    row.update(status="ok", resumed=True)
+    return row
+
+
+def _clean_partials(out: Path, folder: str) -> None:
+    """Remove temporary folders an interrupted run left for a case (never the case itself)."""
+    for tmp in out.glob(f".{glob_escape(folder)}.partial-*"):
+        shutil.rmtree(tmp, ignore_errors=True)
+    for tmp in out.glob(f".{glob_escape(folder)}.old-*"):
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def glob_escape(text: str) -> str:
+    """Escape glob metacharacters (safe folder names have none but `[`-free is not assumed)."""
+    return re.sub(r"([*?\[\]])", r"[\1]", text)
+
+
+def run_plan(
+    plan: Plan,
+    out_dir: str | os.PathLike[str],
+    *,
+    executor: Executor | None = None,
+    seed: int = 0,
+    ga_config: GAConfig | None = None,
+    outputs: Outputs = _DEFAULT_OUTPUTS,
+    resume: bool = False,
+    progress: Progress | None = None,
+    worker: Callable[[Job], Row] = run_case,
+) -> BatchSummary:
+    """Run every case of a plan and write summary.csv / summary.json under out_dir.
+
+    Args:
+        plan: The validated plan.
+        out_dir: Output folder: one folder per case, and the summary files.
+        executor: What runs the cases (default: a `LocalExecutor` on all cores, closed at the
+            end). A given executor is not closed.
+        seed: GA seed of every case.
+        ga_config: GA settings (default `GAConfig.default()`).
+        outputs: Which outputs each case writes.
+        resume: Skip complete cases (their rows come from their saved results.json).
+        progress: Called as progress(done, total, case name) after each case (resumed and
+            invalid cases first).
+        worker: The function that runs one case (default `run_case`; for tests and tools).
+
+    Returns:
+        The summary (also written). `summary.failed` counts the error rows.
+
+    Raises:
+        KeyboardInterrupt: after stopping the running cases and writing the summary of the
+            finished ones.
+    """
+    out = Path(out_dir).resolve()
+    if out.exists() and not out.is_dir():
+        raise _fail("output folder", os.fspath(out_dir), "a folder (this is a file)")
+    total = len(plan.cases)
+    meta = {
+        "plan": plan.source,
+        "seed": seed,
+        "ga": dataclasses.asdict(ga_config or GAConfig.default()),
+        "outputs": {**dataclasses.asdict(outputs), "size": list(outputs.size)},
+    }
+    rows: dict[str, Row] = {}
+    done = 0
+
+    def finish(case: Case, row: Row) -> None:
+        nonlocal done
+        rows[case.folder] = row
+        done += 1
+        if progress is not None:
+            progress(done, total, case.name)
+
+    out.mkdir(parents=True, exist_ok=True)
+    todo: list[Case] = []
+    own = executor is None
+    ex: Executor = LocalExecutor() if executor is None else executor
+    summary = BatchSummary(rows=[], total=total, meta=meta)
+    try:
+        for case in plan.cases:
+            _clean_partials(out, case.folder)
+            if case.task is None:
+                finish(case, _error_row(case, seed, case.error or "invalid case"))
+                continue
+            row = _complete_row(case, out / case.folder, seed) if resume else None
+            if row is not None:
+                finish(case, row)
+            else:
+                todo.append(case)
+        nthread = ex.threads_per_case(len(todo))
+        jobs = {c.folder: Job(case=c, out_dir=os.fspath(out / c.folder), seed=seed,
+                              ga_config=ga_config, outputs=outputs, nthread=nthread)
+                for c in todo}
+        _run_jobs(ex, worker, jobs, lambda job, row: finish(job.case, row))
+    except KeyboardInterrupt:
+        ex.stop()
+        for case in todo:
+            if case.folder not in rows:
+                _clean_partials(out, case.folder)
+        summary.interrupted = True
+        raise
+    finally:
+        if own:
+            ex.close()
+        summary.rows = [rows[c.folder] for c in plan.cases if c.folder in rows]
+        summary.ran = sum(c.folder in rows for c in todo)
+        summary.write(out)
+    return summary
+
+
+def _run_jobs(ex: Executor, worker: Callable[[Job], Row], jobs: dict[str, Job],
+              finish: Callable[[Job, Row], None]) -> None:
+    """Run jobs to completion; a crashed worker breaks only the cases it was running.
+
+    After a pool breaks, cases that never started are run again on a recovered pool; cases
+    that had started ("suspects") are retried one at a time at the end, and one that breaks
+    the pool on its own is the culprit and gets an error row.
+    """
+    pending = dict(jobs)
+    suspects: list[Job] = []
+    rounds: dict[str, int] = {}
+    while pending:
+        futures: dict[Any, Job] = {}
+        broken: list[Job] = []
+        for job in pending.values():
+            try:
+                futures[ex.submit(worker, job)] = job
+            except BrokenProcessPool:  # a worker died while we were still submitting
+                broken.append(job)
+        for future in ex.as_completed(futures):
+            job = futures[future]
+            try:
+                row = future.result()
+            except cf.CancelledError:
+                continue
+            except BrokenProcessPool:
+                broken.append(job)
+                continue
+            except Exception as e:  # e.g. Dask's KilledWorker, an unpicklable result
+                row = _error_row(job.case, job.seed, _one_line(e))
+            pending.pop(job.case.folder)
+            finish(job, row)
+        if broken:
+            started = ex.started()
+            ex.recover()
+            for job in broken:
+                _clean_partials(Path(job.out_dir).parent, job.case.folder)
+                rounds[job.case.folder] = rounds.get(job.case.folder, 0) + 1
+                if job.case.folder in started or not started or rounds[job.case.folder] > 3:
+                    pending.pop(job.case.folder)
+                    suspects.append(job)
+    for job in suspects:
+        try:
+            row = ex.submit(worker, job).result()
+        except BrokenProcessPool:
+            ex.recover()
+            _clean_partials(Path(job.out_dir).parent, job.case.folder)
+            row = _error_row(job.case, job.seed,
+                             "worker process crashed while running this case "
+                             "(killed, out of memory or a crash in native code)")
+        except Exception as e:
+            row = _error_row(job.case, job.seed, _one_line(e))
+        finish(job, row)

@@ -1,0 +1,227 @@
+"""The batch summary: one row per case (`ROW_COLUMNS`: status, the outputs read from the case's
+results.json, the inputs flattened from its case file) and the files summary.csv and
+summary.json.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import io
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import liftmj
+from liftmj.batch.plan import Case, _deep_merge
+from liftmj.task import JOINTS, Task
+
+Row = dict[str, Any]
+
+
+def _input_columns() -> tuple[str, ...]:
+    cols = []
+    for key in _flatten_inputs(Task.sample().to_dict()):
+        cols.append(key)
+        if key == "strength.kind":
+            cols.append("strength.coefficients")
+    return tuple(cols)
+
+
+def _flatten_inputs(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """The case-file form as flat columns: lists of 5 angles by joint, ranges as low/high."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flatten_inputs(value, name + "."))
+        elif prefix == "ranges_deg." and isinstance(value, list | tuple):
+            pair = list(value) if len(value) == 2 else [None, None]
+            out[f"{name}.low"], out[f"{name}.high"] = pair
+        elif isinstance(value, list | tuple):
+            items = list(value) if len(value) == len(JOINTS) else [None] * len(JOINTS)
+            for joint, v in zip(JOINTS, items, strict=True):
+                out[f"{name}.{joint}"] = v
+        else:
+            out[name] = value
+    return out
+
+
+_OUTPUT_COLUMNS: tuple[str, ...] = (
+    "J", "stop_reason", "evaluations",
+    *(f"{j}_{c}" for j in JOINTS for c in ("peak_moment_Nm", "peak_mur", "safe")),
+    "all_joints_safe", "lowback_peak_compression_N", "lowback_verdict", "lifting_index",
+    "balance_verdict", "verification_passed", "verification_max_error_deg",
+    "verification_continuous_max_error_deg",
+)
+_INPUT_COLUMNS = _input_columns()
+
+#: Columns of summary.csv / summary.json, in order; `label.<grid key>` columns (one per
+#: labelled grid key of the plan) come before the inputs.
+ROW_COLUMNS: tuple[str, ...] = (
+    "case", "status", "error", *_OUTPUT_COLUMNS, "wall_s", "resumed", "folder", "seed",
+    *_INPUT_COLUMNS,
+)
+
+
+def _get(data: Any, *path: str) -> Any:
+    for key in path:
+        if not isinstance(data, Mapping) or key not in data:
+            return None
+        data = data[key]
+    return data
+
+
+def _max(values: Any) -> float | None:
+    if not isinstance(values, Mapping):
+        return None
+    nums = [float(v) for v in values.values() if isinstance(v, int | float)]
+    return max(nums) if nums else None
+
+
+def result_columns(results: Mapping[str, Any]) -> dict[str, Any]:
+    """The summary's output columns from a results.json (None where a section is missing)."""
+    row: dict[str, Any] = {
+        "J": _get(results, "J"),
+        "stop_reason": _get(results, "optimizer", "stop_reason"),
+        "evaluations": _get(results, "optimizer", "evaluations"),
+    }
+    for j in JOINTS:
+        row[f"{j}_peak_moment_Nm"] = _get(results, "joints", j, "peak_moment_Nm")
+        row[f"{j}_peak_mur"] = _get(results, "joints", j, "peak_mur")
+        row[f"{j}_safe"] = _get(results, "joints", j, "safe")
+    row["all_joints_safe"] = _get(results, "verdict", "all_joints_safe")
+    row["lowback_peak_compression_N"] = _get(results, "lowback", "peak_compression_N")
+    row["lowback_verdict"] = _get(results, "lowback", "verdict")
+    row["lifting_index"] = _get(results, "verdict", "lifting_index")
+    row["balance_verdict"] = _get(results, "balance", "verdict")
+    row["verification_passed"] = _get(results, "verification", "passed")
+    row["verification_max_error_deg"] = _max(
+        _get(results, "verification", "discrete", "max_error_deg"))
+    row["verification_continuous_max_error_deg"] = _max(
+        _get(results, "verification", "continuous", "max_error_deg"))
+    return row
+
+
+def _case_row(case: Case, seed: int) -> Row:
+    row: Row = dict.fromkeys(ROW_COLUMNS)
+    row.update(case=case.name, folder=case.folder, seed=seed, resumed=False)
+    for key, label in case.labels.items():
+        row[f"label.{key}"] = label
+    if case.task is not None:
+        inputs = case.task.to_dict()
+    else:
+        inputs = _deep_merge(Task.sample().to_dict(), case.data)
+    flat = _flatten_inputs(inputs)
+    for key in _INPUT_COLUMNS:
+        row[key] = flat.get(key)
+    return row
+
+
+def _error_row(case: Case, seed: int, message: str, wall_s: float | None = None) -> Row:
+    row = _case_row(case, seed)
+    row.update(status="error", error=message, wall_s=wall_s)
+    return row
+
+
+@dataclasses.dataclass
+class BatchSummary:
+    """The rows of a batch, in plan order.
+
+    Attributes:
+        rows: One row per finished case (see `ROW_COLUMNS`).
+        total: Cases in the plan.
+        ran: Cases run by this call (not resumed).
+        interrupted: The batch was stopped (Ctrl-C) before every case finished.
+        meta: Seed, GA settings, outputs and plan source, written to summary.json.
+    """
+
+    rows: list[Row]
+    total: int
+    ran: int = 0
+    interrupted: bool = False
+    meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    @property
+    def failed(self) -> int:
+        """Rows with status `error`."""
+        return sum(r["status"] == "error" for r in self.rows)
+
+    @property
+    def ok(self) -> int:
+        """Rows with status `ok`."""
+        return sum(r["status"] == "ok" for r in self.rows)
+
+    @property
+    def resumed(self) -> int:
+        """Rows taken from complete case folders (`resume=True`)."""
+        return sum(bool(r.get("resumed")) for r in self.rows)
+
+    def columns(self) -> list[str]:
+        """The summary's columns: ROW_COLUMNS with the plan's label columns before inputs."""
+        labels = sorted({k for r in self.rows for k in r if k.startswith("label.")})
+        at = ROW_COLUMNS.index("seed") + 1
+        return [*ROW_COLUMNS[:at], *labels, *ROW_COLUMNS[at:]]
+
+    def to_csv(self) -> str:
+        """summary.csv: one row per case, flat column names, empty cells for missing values."""
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=self.columns(), lineterminator="\n")
+        writer.writeheader()
+        for row in self.rows:
+            writer.writerow({k: "" if row.get(k) is None else _csv_cell(row.get(k))
+                             for k in writer.fieldnames})
+        return buf.getvalue()
+
+    def to_json(self) -> str:
+        """summary.json: counts, the run's settings, and the rows (same columns as the CSV)."""
+        cols = self.columns()
+        data = {
+            "liftmj_version": liftmj.__version__,
+            **self.meta,
+            "cases": self.total,
+            "ok": self.ok,
+            "failed": self.failed,
+            "resumed": self.resumed,
+            "interrupted": self.interrupted,
+            "rows": [{k: _json_value(r.get(k)) for k in cols} for r in self.rows],
+        }
+        return json.dumps(data, indent=2, allow_nan=False) + "\n"
+
+    def write(self, out_dir: str | os.PathLike[str]) -> None:
+        """Write summary.csv and summary.json into out_dir, each atomically."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        _atomic_write(out / "summary.csv", self.to_csv())
+        _atomic_write(out / "summary.json", self.to_json())
+
+
+def _csv_cell(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return "inf" if value > 0 else ("-inf" if value < 0 else "nan")
+    return value
+
+
+def _json_value(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,123 @@
+"""Local polish of the GA's best with `scipy.optimize.minimize` inside the bounds: Nelder-Mead or
+Powell on single rows, or L-BFGS-B with batched central-difference gradients."""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import optimize
+
+from liftmj.ga.config import GAConfig
+from liftmj.ga.operators import CostFunction, _evaluate
+
+#: Central-difference step of the "l-bfgs-b" polish, as a fraction of each gene's range
+#: (about eps**(1/3), the step that balances truncation and rounding error).
+_FD_STEP = 6e-6
+
+
+@dataclass
+class _PolishState:
+    """Mutable book-keeping of the polish objective (evaluations used, best point seen)."""
+
+    n: int
+    x: np.ndarray
+    f: float
+
+
+class _PolishBudgetError(Exception):
+    """Raised inside the polish objective when its evaluation budget is spent."""
+
+
+def _polish(
+    cost: CostFunction,
+    x0: np.ndarray,
+    f0: float,
+    bounds: np.ndarray,
+    config: GAConfig,
+) -> tuple[np.ndarray, float, int]:
+    """Locally refine ``x0``; return (best x, best f, evaluations used)."""
+    if config.polish == "l-bfgs-b":
+        return _polish_lbfgsb(cost, x0, f0, bounds, config.polish_evaluations)
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    budget = config.polish_evaluations
+    state = _PolishState(n=0, x=x0.copy(), f=f0)
+
+    def fun(z: np.ndarray) -> float:
+        if state.n >= budget:
+            raise _PolishBudgetError
+        z = np.clip(np.asarray(z, dtype=float), lo, hi)
+        state.n += 1
+        val = float(_evaluate(cost, z[None, :])[0])
+        if val < state.f:
+            state.x, state.f = z.copy(), val
+        return val
+
+    scipy_bounds = optimize.Bounds(lo, hi)
+    options: dict[str, Any] = {"maxfev": budget}
+    if config.polish == "nelder-mead":
+        # Initial simplex scaled to the box (scipy's default 5 % of |x0| ignores the bounds).
+        span = hi - lo
+        step = 0.05 * span
+        simplex = np.repeat(x0[None, :], x0.size + 1, axis=0)
+        idx = np.arange(x0.size)
+        up = x0 + step <= hi
+        simplex[idx + 1, idx] = np.where(up, x0 + step, x0 - step)
+        options.update(initial_simplex=np.clip(simplex, lo, hi), xatol=1e-12, fatol=0.0)
+        method = "Nelder-Mead"
+    else:
+        options.update(xtol=1e-10, ftol=1e-14)
+        method = "Powell"
+    with contextlib.suppress(_PolishBudgetError):
+        optimize.minimize(fun, x0, method=method, bounds=scipy_bounds, options=options)
+    return state.x, state.f, state.n
+
+
+def _polish_lbfgsb(
+    cost: CostFunction, x0: np.ndarray, f0: float, bounds: np.ndarray, budget: int
+) -> tuple[np.ndarray, float, int]:
+    """L-BFGS-B from ``x0`` with batched central-difference gradients.
+
+    Every function-and-gradient evaluation is one cost call with ``2 d + 1`` rows: the point
+    and its ``x +- h e_i`` probes (clipped to the box, so one-sided at a bound). A non-finite
+    value makes the point infeasible for the line search (``f = inf``) and a probe pair
+    with a non-finite value gives a zero partial derivative.
+    """
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    d = x0.size
+    rows = 2 * d + 1
+    h = _FD_STEP * (hi - lo)
+    eye = np.eye(d)
+    state = _PolishState(n=0, x=x0.copy(), f=f0)
+
+    def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
+        if state.n + rows > budget:
+            raise _PolishBudgetError
+        z = np.clip(np.asarray(z, dtype=float), lo, hi)
+        probes = np.concatenate([z[None, :], z + h * eye, z - h * eye])
+        probes[1:] = np.clip(probes[1:], lo, hi)
+        f = _evaluate(cost, probes)
+        state.n += rows
+        i = int(np.argmin(f))
+        if f[i] < state.f:
+            state.x, state.f = probes[i].copy(), float(f[i])
+        delta = probes[1 : d + 1].diagonal() - probes[d + 1 :].diagonal()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            grad = (f[1 : d + 1] - f[d + 1 :]) / delta
+        grad = np.where(np.isfinite(grad) & (delta > 0), grad, 0.0)
+        return float(f[0]), grad
+
+    if rows <= budget:
+        with contextlib.suppress(_PolishBudgetError):
+            optimize.minimize(
+                fun,
+                x0,
+                jac=True,
+                method="L-BFGS-B",
+                bounds=optimize.Bounds(lo, hi),
+                options={"maxfun": budget // rows, "maxiter": budget, "ftol": 1e-15,
+                         "gtol": 1e-12},
+            )
+    return state.x, state.f, state.n
