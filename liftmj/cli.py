@@ -398,7 +398,7 @@ def _check_gl_environment() -> None:
     """Fail early, in one line, where `import mujoco` itself would crash.
 
     mujoco reads MUJOCO_GL when it is imported; with `osmesa` and no libOSMesa the import
-    raises deep inside PyOpenGL. liftmj picks its render backend itself (render.py), so an
+    raises deep inside PyOpenGL. liftmj picks its render backend itself (gl.py), so an
     unset MUJOCO_GL is fine.
     """
     import ctypes.util

@@ -6,8 +6,12 @@ J = ∫ Σ_i (M_i / S_i)² dt  (objective `mur`, the paper's Eq. 1; `moment`: �
 - range: angle outside the joint range (rad);
 - strength: |M| above the strength S, as MUR − 1;
 - balance: centre of mass of body and load outside the heel–toe base of support (m);
-- penetration: the load (its centre, at the grip) inside the shank, thigh or trunk,
-  each a capsule of the segment's radius around the joint-to-joint line (m).
+- penetration: how deep the load (its centre, at the grip) is inside the shank, thigh or
+  trunk, each a capsule of the segment's radius around the joint-to-joint line (m). Alongside
+  the shank and the trunk the depth is measured from their front surface (shin, chest), so
+  a load that has passed behind them between two samples is still deep inside, not free
+  again: the optimum cannot tunnel through the legs between samples. The thigh is checked
+  on both sides: in a deep squat the load is legitimately below (behind) it.
 
 Integrals use the trapezoidal rule over the task's k intervals (k + 1 instants).
 """
@@ -28,9 +32,12 @@ from liftmj.trajectory import Planner, Samples
 #: Penalty (constraint) types, in reporting order.
 CONSTRAINTS: tuple[str, ...] = ("range", "strength", "balance", "penetration")
 
-#: Segments the load must not enter: (name, index of its proximal and distal point).
-_BARRIER_SEGMENTS: tuple[tuple[str, int, int], ...] = (
-    ("shank", 0, 1), ("thigh", 1, 2), ("trunk", 2, 3),
+#: Segments the load must not enter: (name, lower end, upper end in `Kinetics.points`,
+#: whether the load must stay in front). The shank (ankle→knee) and trunk (hip→shoulder)
+#: point upward-forward throughout a lift, so their front normal is their direction turned
+#: 90° clockwise in the x–z plane.
+_BARRIER_SEGMENTS: tuple[tuple[str, int, int, bool], ...] = (
+    ("shank", 0, 1, True), ("thigh", 1, 2, False), ("trunk", 2, 3, True),
 )
 
 
@@ -73,11 +80,29 @@ class Evaluation:
     J: float
 
 
-def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance from points p to segments a–b; arrays (..., 2) -> (...)."""
+def penetration_depth(p: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float, *,
+                      front_only: bool) -> np.ndarray:
+    """Depth of points p inside the capsule of a segment a–b (≤ 0 outside); (..., 2) -> (...).
+
+    The capsule depth is radius minus the distance to the segment. With `front_only`,
+    alongside the segment the depth is instead radius minus the signed distance from its
+    line (positive on the front side: direction a→b turned 90° clockwise), so a point behind
+    the segment counts as deeper than radius; beyond the ends this blends linearly back to
+    the capsule depth over one radius, so the depth is continuous everywhere (a jump would
+    make the integral converge slowly and mislead finite differences).
+    """
     ab = b - a
-    t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-12), 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+    length = np.sqrt(np.maximum(np.sum(ab * ab, -1), 1e-24))
+    along = np.sum((p - a) * ab, -1) / length  # m from a along the segment
+    t = np.clip(along / length, 0.0, 1.0)
+    capsule = radius - np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+    if not front_only:
+        return capsule
+    normal = np.stack([ab[..., 1], -ab[..., 0]], axis=-1) / length[..., None]
+    front = radius - np.sum((p - a) * normal, -1)
+    beyond = np.maximum(-along, along - length)  # m past the nearer end (< 0 alongside)
+    weight = np.clip(1.0 - beyond / radius, 0.0, 1.0)
+    return capsule + weight * (front - capsule)
 
 
 class Problem:
@@ -116,7 +141,7 @@ class Problem:
         self.heel_x_m = -body.heel_m
         self.toe_x_m = body.toe_m
         self.barrier_radius_m = np.array(
-            [body.segments[name].radius_m for name, _, _ in _BARRIER_SEGMENTS]
+            [body.segments[name].radius_m for name, *_ in _BARRIER_SEGMENTS]
         )
         self._ranges = task.ranges_rad()
         dt = np.diff(self.planner.time_s)
@@ -151,9 +176,9 @@ class Problem:
         pts = k.points
         load = k.load[..., None, :]
         depth = [
-            self.barrier_radius_m[i] - _point_segment_distance(load[..., 0, :], pts[..., a, :],
-                                                               pts[..., b, :])
-            for i, (_, a, b) in enumerate(_BARRIER_SEGMENTS)
+            penetration_depth(load[..., 0, :], pts[..., a, :], pts[..., b, :],
+                              self.barrier_radius_m[i], front_only=front)
+            for i, (_, a, b, front) in enumerate(_BARRIER_SEGMENTS)
         ]
         return {
             "range": np.maximum(np.maximum(lo - kin.angle, kin.angle - hi), 0.0),

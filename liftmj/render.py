@@ -1,61 +1,39 @@
 """Offscreen rendering of a lift: an H.264 video, a stroboscopic picture and single frames.
 
 Everything is drawn from the model's fixed camera ``side`` with MuJoCo's classic OpenGL
-renderer, headless. The load's path is overlaid as a polyline of thin capsules, pulled
-towards the camera along each viewing ray so that the body never hides it while it still
-projects onto the true path; the base of support (site ``base_of_support``, group 0) is
-drawn because site group 0 is enabled.
+renderer, headless, through `liftmj.offscreen._Offscreen`. The load's path is overlaid as a
+polyline of thin capsules, pulled towards the camera along each viewing ray so that the body
+never hides it while it still projects onto the true path; the base of support (site
+``base_of_support``, group 0) is drawn because site group 0 is enabled.
 
-GL backend. `mujoco` reads ``MUJOCO_GL`` once, when it is imported, to pick the class
-behind ``mujoco.GLContext`` (unset on Linux means GLFW, which needs a display), and liftmj
-imports `mujoco` everywhere, so setting the variable later changes nothing. This module
-therefore never relies on ``mujoco.GLContext``: `select_backend` decides on a backend
-(``MUJOCO_GL`` if the user set it, otherwise EGL, then OSMesa) by creating a tiny context in a
-child Python process, so a broken driver cannot crash or poison this process, and the
-renderer then creates its context from that backend's own module (``mujoco.egl``,
-``mujoco.osmesa``, ``mujoco.glfw``). When no backend works, `RenderUnavailable` says which
-packages to install; callers catch it and write their other outputs.
+The GL backend is chosen by `liftmj.gl` (`select_backend`); when no backend works,
+`RenderUnavailable` says which packages to install, and callers catch it and write their
+other outputs. Both names, and the rest of the backend choice's public names, are
+re-exported here.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import functools
-import importlib
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
-from typing import Any
 
 import imageio.v3 as iio
 import imageio_ffmpeg
 import mujoco
 import numpy as np
 
-#: Backends tried in order when ``MUJOCO_GL`` is not set.
-BACKENDS: tuple[str, ...] = ("egl", "osmesa")
-
-#: What to install and set, appended to every `RenderUnavailable` message.
-INSTALL_HINT = (
-    "install EGL (Debian: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) or OSMesa "
-    "(Debian: apt-get install libosmesa6) and set MUJOCO_GL=egl or MUJOCO_GL=osmesa"
-)
-
-_DISABLED = ("disable", "disabled", "off", "false", "0")
-_PROBE_TIMEOUT_S = 60.0
-_PROBE_CODE = """
-import mujoco
-ctx = mujoco.GLContext(64, 64)
-ctx.make_current()
-model = mujoco.MjModel.from_xml_string("<mujoco/>")
-con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-con.free()
-ctx.free()
-print("liftmj-gl-ok")
-"""
+from liftmj.gl import BACKENDS as BACKENDS
+from liftmj.gl import INSTALL_HINT as INSTALL_HINT
+from liftmj.gl import RenderUnavailable as RenderUnavailable
+from liftmj.gl import _select as _select
+from liftmj.gl import select_backend as select_backend
+from liftmj.offscreen import BACKDROP_BEHIND_M as BACKDROP_BEHIND_M
+from liftmj.offscreen import BACKDROP_RGBA as BACKDROP_RGBA
+from liftmj.offscreen import SHADOW_SIZE_MAX as SHADOW_SIZE_MAX
+from liftmj.offscreen import _Offscreen
 
 CAMERA = "side"
 LOAD_BODY = "load"
@@ -67,13 +45,6 @@ STROBE_MIN_ALPHA = 0.15  # the oldest pose's opacity; the newest is opaque
 STROBE_MAX_ALPHA = 0.45  # the second newest pose's opacity
 STROBE_LAYER_M = 0.3  # depth between the poses' layers at the subject's distance
 STROBE_SLIM = 0.5  # older poses' capsules and spheres are drawn this much thinner
-SHADOW_SIZE_MAX = 1024  # shadow map, pixels: 2048 costs half the frame rate in software GL
-BACKDROP_RGBA = (0.8, 0.83, 0.87, 1.0)
-BACKDROP_BEHIND_M = 2.0  # behind the root body, along the camera's horizontal view direction
-
-
-class RenderUnavailable(RuntimeError):  # noqa: N818 (the name is part of the API)
-    """No OpenGL backend can render offscreen; the message is one line with the fix."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,79 +64,6 @@ class RenderStats:
     fps_rendered: float
     size: tuple[int, int]
     backend: str
-
-
-def _one_line(text: str, limit: int = 160) -> str:
-    line = " ".join(str(text).split())
-    return line if len(line) <= limit else line[: limit - 3] + "..."
-
-
-def _unavailable(reason: str) -> RenderUnavailable:
-    return RenderUnavailable(f"offscreen rendering unavailable ({_one_line(reason, 400)}): "
-                             + INSTALL_HINT)
-
-
-def _probe(backend: str) -> str | None:
-    """Try a 64x64 context with ``MUJOCO_GL=backend`` in a child process.
-
-    Returns:
-        None when it works, else a one-line reason.
-    """
-    env = {**os.environ, "MUJOCO_GL": backend}
-    try:
-        done = subprocess.run([sys.executable, "-c", _PROBE_CODE], env=env, capture_output=True,
-                              text=True, timeout=_PROBE_TIMEOUT_S, check=False)
-    except (OSError, subprocess.SubprocessError) as err:
-        return _one_line(f"probe failed: {err}")
-    if done.returncode == 0 and "liftmj-gl-ok" in done.stdout:
-        return None
-    lines = [ln for ln in done.stderr.splitlines() if ln.strip()]
-    return _one_line(lines[-1] if lines else f"probe exited with status {done.returncode}")
-
-
-@functools.cache
-def _select(requested: str) -> tuple[str | None, str]:
-    """(backend, "") or (None, reason) for a ``MUJOCO_GL`` value ("" = not set)."""
-    if requested in _DISABLED:
-        return None, f"MUJOCO_GL={requested} disables OpenGL"
-    if requested:
-        why = _probe(requested)
-        return (requested, "") if why is None else (None, f"MUJOCO_GL={requested}: {why}")
-    failures = []
-    for backend in BACKENDS:
-        why = _probe(backend)
-        if why is None:
-            return backend, ""
-        failures.append(f"{backend}: {why}")
-    return None, "; ".join(failures)
-
-
-def select_backend() -> str:
-    """Choose the OpenGL backend for offscreen rendering.
-
-    ``MUJOCO_GL`` wins if set; otherwise EGL, then OSMesa. Each candidate is tried by
-    creating a small context in a child process (about a second, once per process and
-    ``MUJOCO_GL`` value; the answer is cached), so nothing is created in this process.
-
-    Returns:
-        The backend name, e.g. ``"egl"``.
-
-    Raises:
-        RenderUnavailable: No backend works; the one-line message names the packages.
-    """
-    backend, why = _select(os.environ.get("MUJOCO_GL", "").strip().lower())
-    if backend is None:
-        raise _unavailable(why)
-    return backend
-
-
-def _context_class(backend: str) -> Any:
-    gl_context = sys.modules.get("mujoco.rendering.classic.gl_context")
-    if (gl_context is not None and getattr(gl_context, "_MUJOCO_GL", None) == backend
-            and hasattr(mujoco, "GLContext")):
-        return mujoco.GLContext
-    name = {"egl": "mujoco.egl", "osmesa": "mujoco.osmesa", "cgl": "mujoco.cgl"}
-    return importlib.import_module(name.get(backend, "mujoco.glfw")).GLContext
 
 
 def _check_size(size: tuple[int, int], *, even: bool = False) -> tuple[int, int]:
@@ -246,117 +144,6 @@ def resample(time_s: np.ndarray, qpos: np.ndarray, fps: float) -> tuple[np.ndarr
     frames = np.minimum(frames, t[-1])
     out = np.column_stack([np.interp(frames, t, q[:, j]) for j in range(q.shape[1])])
     return frames, out.reshape(count, q.shape[1])
-
-
-class _Offscreen:
-    """One GL context, MuJoCo render context and scene, for one call."""
-
-    def __init__(self, model: mujoco.MjModel, size: tuple[int, int], *, camera: str,
-                 max_geom: int, antialias: bool = True) -> None:
-        self.width, self.height = size
-        model = copy.copy(model)  # a deep copy: the caller's model is untouched
-        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
-        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
-        model.vis.quality.shadowsize = min(model.vis.quality.shadowsize, SHADOW_SIZE_MAX)
-        if not antialias:  # multisampling is most of a software-GL frame's cost
-            model.vis.quality.offsamples = 0
-        self.model = model
-        self.data = mujoco.MjData(model)
-        cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-        if cam_id < 0:
-            raise ValueError(f"the model has no camera {camera!r}")
-        self.camera = mujoco.MjvCamera()
-        self.camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self.camera.fixedcamid = cam_id
-        self.option = mujoco.MjvOption()
-        self.option.sitegroup[0] = 1  # heel, toe, grip and the base of support
-        self.scene = mujoco.MjvScene(model, maxgeom=max_geom)
-        self.rect = mujoco.MjrRect(0, 0, self.width, self.height)
-        self.buffer = np.empty((self.height, self.width, 3), dtype=np.uint8)
-        self.backend = select_backend()
-        self._gl: Any = None
-        self._con: mujoco.MjrContext | None = None
-        try:
-            self._gl = _context_class(self.backend)(self.width, self.height)
-            self._gl.make_current()
-            self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
-        except Exception as err:
-            self.close()
-            raise _unavailable(f"{self.backend}: {type(err).__name__}: {err}") from err
-        if self._con.offWidth < self.width or self._con.offHeight < self.height:
-            got = (self._con.offWidth, self._con.offHeight)
-            self.close()
-            raise ValueError(f"the offscreen buffer is {got[0]}x{got[1]} pixels, smaller than "
-                             f"the requested {self.width}x{self.height}; reduce size")
-
-    def pose(self, qpos: np.ndarray) -> mujoco.MjData:
-        self.data.qpos[:] = qpos
-        mujoco.mj_forward(self.model, self.data)
-        return self.data
-
-    def update(self, qpos: np.ndarray) -> None:
-        """Pose the model and rebuild the scene from the camera."""
-        data = self.pose(qpos)
-        mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera,
-                               mujoco.mjtCatBit.mjCAT_ALL, self.scene)
-        # The floor's faint mirror image costs a second pass of the scene: not drawn.
-        self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        self._add_backdrop()
-
-    def _add_backdrop(self) -> None:
-        """A pale vertical wall behind the subject, instead of black above the horizon."""
-        scene, data = self.scene, self.data
-        if scene.ngeom >= scene.maxgeom or self.model.nbody < 2:
-            return
-        cam = self.camera.fixedcamid
-        ahead = -data.cam_xmat[cam].reshape(3, 3)[:, 2].copy()
-        ahead[2] = 0.0
-        if np.linalg.norm(ahead) < 1e-6:  # looking straight down: no wall
-            return
-        ahead /= np.linalg.norm(ahead)
-        up = np.array([0.0, 0.0, 1.0])
-        side = np.cross(ahead, up)
-        eye = data.cam_xpos[cam]
-        reach = float(ahead @ (data.xpos[1] - eye)) + BACKDROP_BEHIND_M
-        half = np.array([4.0 * reach, 0.01, 2.0 * reach])
-        centre = eye + reach * ahead
-        centre[2] = half[2] - 0.05
-        mat = np.column_stack([side, ahead, up]).ravel()
-        geom = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_BOX, half, centre, mat,
-                            np.array(BACKDROP_RGBA, dtype=np.float32))
-        geom.castshadow = 0
-        geom.specular = 0.0
-        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
-        scene.ngeom += 1
-
-    def render(self) -> np.ndarray:
-        """Render the scene; (h, w, 3) uint8, top row first (a view of an internal buffer)."""
-        assert self._con is not None
-        self._gl.make_current()
-        mujoco.mjr_render(self.rect, self.scene, self._con)
-        mujoco.mjr_readPixels(self.buffer, None, self.rect, self._con)
-        return self.buffer[::-1]
-
-    def close(self) -> None:
-        if self._con is not None:
-            if self._gl is not None:
-                with self._gl.as_current():
-                    self._con.free()
-            else:
-                self._con.free()
-            self._con = None
-        if self._gl is not None:
-            self._gl.free()
-            self._gl = None
-
-    def __enter__(self) -> _Offscreen:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
 
 def _eye_ahead(view: _Offscreen) -> tuple[np.ndarray, np.ndarray]:
     """The camera's position (3,) m and viewing direction (3,), unit."""

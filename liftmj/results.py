@@ -211,10 +211,11 @@ def read(out_dir: str | os.PathLike[str]) -> Result:
         for g in opt["history"]
     )
     cost = Problem(task).evaluate(genes)
+    report = report_problem(task).evaluate(genes)
     return Result(
-        task=task, genes=genes, J=cost.J, terms=cost.terms, violations=cost.violations,
+        task=task, genes=genes, J=cost.J, terms=cost.terms, violations=report.violations,
         history=history, evaluations=opt["evaluations"],
         dynamics_samples=opt["dynamics_samples"], wall_s=opt["wall_s"], seed=opt["seed"],
         config=ga.GAConfig(**opt["settings"]), stop_reason=opt["stop_reason"],
-        report=report_problem(task).evaluate(genes),
+        report=report,
     )

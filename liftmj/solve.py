@@ -31,7 +31,8 @@ class Result:
         genes: (n_genes,) best knot angles, rad.
         J: Cost at the task's own integration samples (what the optimiser minimised).
         terms: J's parts: effort and each penalty.
-        violations: Largest violation of each constraint type (SI units).
+        violations: Largest violation of each constraint type (SI units), on the report
+            grid (finer than the optimiser's, so that nothing slips between its samples).
         history: Per generation: best, mean, worst J and cumulative evaluations.
         evaluations: Cost evaluations (trajectories) in all.
         dynamics_samples: Inverse-dynamics states evaluated in all.
@@ -109,12 +110,13 @@ def solve(
                       initial=problem.planner.initial_genes()[None])
     wall = time.perf_counter() - start
     best = problem.evaluate(out.x)
+    report = report_problem(task, nthread=nthread).evaluate(out.x)
     return Result(
         task=task,
         genes=out.x,
         J=best.J,
         terms=best.terms,
-        violations=best.violations,
+        violations=report.violations,  # on the fine grid: nothing slips between samples
         history=out.history,
         evaluations=problem.evaluations,
         dynamics_samples=problem.dynamics_samples,
@@ -122,5 +124,5 @@ def solve(
         seed=seed,
         config=config,
         stop_reason=out.stop_reason,
-        report=report_problem(task, nthread=nthread).evaluate(out.x),
+        report=report,
     )

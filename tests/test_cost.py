@@ -14,7 +14,7 @@ import pytest
 import scipy.optimize
 
 from liftmj import anthropometry
-from liftmj.cost import CONSTRAINTS, Problem
+from liftmj.cost import CONSTRAINTS, Problem, penetration_depth
 from liftmj.task import JOINTS, Penalties, Task
 
 #: Agreement of the batched and the single-vector cost (batching is per-sample exact).
@@ -47,17 +47,33 @@ def _powell(problem: Problem, start: np.ndarray, evals: int) -> np.ndarray:
 
 
 def _depth(task: Task, points: np.ndarray) -> np.ndarray:
-    """(k+1, 3) depth of the grip inside shank, thigh, trunk capsules (m; > 0 inside)."""
+    """(k+1, 3) depth of the grip inside shank, thigh, trunk (m; > 0 inside), per instant.
+
+    The thigh is a plain capsule. Shank and trunk must keep the load in front: alongside
+    them the depth is radius minus the signed distance from the line (front = the side the
+    toes are on when the segment is upright), and over one radius past either end it goes
+    linearly back to the capsule depth (cost.py's definition, recomputed here per instant).
+    """
     body = anthropometry.body(task.subject.mass_kg, task.subject.stature_m)
-    grip = points[:, -1]
-    out = []
-    for name, i, j in _BARRIERS:
-        a, b = points[:, i], points[:, j]
-        ab = b - a
-        s = np.clip(np.einsum("ti,ti->t", grip - a, ab) / np.einsum("ti,ti->t", ab, ab), 0, 1)
-        dist = np.hypot(*(grip - a - s[:, None] * ab).T)
-        out.append(body.segments[name].radius_m - dist)
-    return np.stack(out, axis=-1)
+    out = np.empty((len(points), len(_BARRIERS)))
+    for k, pts in enumerate(points):
+        grip = pts[-1]
+        for c, (name, i, j) in enumerate(_BARRIERS):
+            r = body.segments[name].radius_m
+            a, b = pts[i], pts[j]
+            u = (b - a) / np.linalg.norm(b - a)
+            along = float(np.dot(grip - a, u))
+            nearest = a + min(max(along, 0.0), float(np.linalg.norm(b - a))) * u
+            capsule = r - float(np.linalg.norm(grip - nearest))
+            if name == "thigh":
+                out[k, c] = capsule
+                continue
+            front_normal = np.array([u[1], -u[0]])  # clockwise: +x for an upright segment
+            signed = r - float(np.dot(grip - a, front_normal))
+            past = max(-along, along - float(np.linalg.norm(b - a)))
+            w = min(max(1.0 - past / r, 0.0), 1.0)
+            out[k, c] = capsule + w * (signed - capsule)
+    return out
 
 
 def _cubic_integral(viol: np.ndarray, t: np.ndarray) -> float:
@@ -249,3 +265,16 @@ def test_without_penetration_penalty_the_load_path_runs_through_the_legs(
     assert problem.evaluate(free).terms["penetration"] > constrained - free_cost
     # where the box only touches the legs.
     assert with_depth.max() < CONSTRAINED_CONTACT_M
+
+
+def test_a_load_behind_the_shank_is_deep_inside_not_free() -> None:
+    # An upright shank from (0, 0) to (0, 0.4), radius 0.05: a point 0.2 m in front is
+    # outside; 0.2 m behind, alongside, it has tunnelled through and counts 0.25 m deep
+    # (with a plain capsule it would read as free again); far past the top it is a capsule.
+    a, b = np.array([0.0, 0.0]), np.array([0.0, 0.4])
+    r = 0.05
+    pts = np.array([[0.2, 0.2], [-0.2, 0.2], [-0.2, 1.0]])
+    depth = penetration_depth(pts, a, b, r, front_only=True)
+    np.testing.assert_allclose(depth, [r - 0.2, r + 0.2, r - np.hypot(0.2, 0.6)], atol=1e-15)
+    two_sided = penetration_depth(pts, a, b, r, front_only=False)
+    np.testing.assert_allclose(two_sided[:2], [r - 0.2, r - 0.2], atol=1e-15)

@@ -16,8 +16,8 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from liftmj import gl, render
 from liftmj import model as lm
-from liftmj import render
 from liftmj.task import Task
 
 SIZE = (320, 240)
@@ -124,7 +124,7 @@ def test_unavailable_when_probes_fail(lift, monkeypatch, no_cache) -> None:
         tried.append(backend)
         return "cannot open display\nsecond line"
 
-    monkeypatch.setattr(render, "_probe", fail)
+    monkeypatch.setattr(gl, "_probe", fail)
     with pytest.raises(render.RenderUnavailable) as info:
         render.select_backend()
     assert tried == ["egl", "osmesa"]
@@ -139,7 +139,7 @@ def test_unavailable_when_probes_fail(lift, monkeypatch, no_cache) -> None:
 def test_user_choice_is_respected(monkeypatch, no_cache) -> None:
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
     tried = []
-    monkeypatch.setattr(render, "_probe", lambda b: tried.append(b))  # None: it works
+    monkeypatch.setattr(gl, "_probe", lambda b: tried.append(b))  # None: it works
     assert render.select_backend() == "osmesa"
     assert tried == ["osmesa"]
 

@@ -54,7 +54,9 @@ def test_result_is_the_cost_of_its_genes(sample_task: Task, result: Result) -> N
     reevaluated = ev.J
     assert reevaluated == pytest.approx(result.J, rel=SAME_COST_RTOL)
     assert ev.terms == pytest.approx(result.terms, rel=SAME_COST_RTOL)
-    assert ev.violations == pytest.approx(result.violations, rel=SAME_COST_RTOL)
+    # Violations are reported on the fine report grid.
+    fine = report_problem(sample_task).evaluate(result.genes)
+    assert fine.violations == pytest.approx(result.violations, rel=SAME_COST_RTOL)
     lo, hi = Problem(sample_task).bounds.T
     assert np.all((lo <= result.genes) & (result.genes <= hi))
 
