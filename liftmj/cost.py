@@ -10,8 +10,10 @@ J = ∫ Σ_i (M_i / S_i)² dt  (objective `mur`, the paper's Eq. 1; `moment`: �
   trunk, each a capsule of the segment's radius around the joint-to-joint line (m). Alongside
   the shank and the trunk the depth is measured from their front surface (shin, chest), so
   a load that has passed behind them between two samples is still deep inside, not free
-  again: the optimum cannot tunnel through the legs between samples. The thigh is checked
-  on both sides: in a deep squat the load is legitimately below (behind) it.
+  again: the optimum cannot tunnel through the legs between samples. The shank's barrier
+  runs on through the fixed foot to below the floor, so the load cannot pass under the
+  ankle either. The thigh is checked on both sides: in a deep squat the load is
+  legitimately below (behind) it.
 
 Integrals use the trapezoidal rule over the task's k intervals (k + 1 instants).
 """
@@ -143,6 +145,9 @@ class Problem:
         self.barrier_radius_m = np.array(
             [body.segments[name].radius_m for name, *_ in _BARRIER_SEGMENTS]
         )
+        # The fixed foot blocks the way under the ankle: the shank's barrier runs on along
+        # its axis through the foot to one ankle height below the floor.
+        self.shank_extension_m = 2.0 * body.ankle_height_m
         self._ranges = task.ranges_rad()
         dt = np.diff(self.planner.time_s)
         self._weights = np.zeros(len(self.planner.time_s))  # trapezoidal rule
@@ -174,9 +179,11 @@ class Problem:
         lo, hi = self._ranges[:, 0], self._ranges[:, 1]
         com_x = k.com[..., 0]
         pts = k.points
-        load = k.load[..., None, :]
+        ankle, knee = pts[..., 0, :], pts[..., 1, :]
+        axis = (knee - ankle) / np.linalg.norm(knee - ankle, axis=-1, keepdims=True)
+        ends = {0: ankle - self.shank_extension_m * axis}  # the shank's lower end, extended
         depth = [
-            penetration_depth(load[..., 0, :], pts[..., a, :], pts[..., b, :],
+            penetration_depth(k.load, ends.get(a, pts[..., a, :]), pts[..., b, :],
                               self.barrier_radius_m[i], front_only=front)
             for i, (_, a, b, front) in enumerate(_BARRIER_SEGMENTS)
         ]

@@ -12,7 +12,9 @@
   coordinates of `model.xml`, `joint_names`, `genes`, `coefficients` (the polynomial
   coefficients a_ij of θ_i(t) = Σ_j a_ij t^j, rad, t in s; a measured motion has no genes
   and (5, 0) coefficients: its states are the measured ones);
-- `model.xml`: the scaled model; `mj_inverse` on the npz states reproduces `qfrc_inverse`.
+- `model.xml`: the scaled model; `mj_inverse` on the npz states reproduces `qfrc_inverse`;
+- `motion.mot` and `moments.sto`: the angles and moments as OpenSim motion files
+  (`liftmj.interchange`).
 
 `read(out_dir)` loads a folder back into a `Result`, re-evaluating the saved genes (or, for
 a measured motion, the saved states).
@@ -31,7 +33,7 @@ import mujoco
 import numpy as np
 
 import liftmj
-from liftmj import ga, measured
+from liftmj import ga, interchange, measured
 from liftmj import model as lmodel
 from liftmj.cost import Evaluation, Problem
 from liftmj.dynamics import energies
@@ -182,6 +184,7 @@ def write(
     if extra:
         table = np.column_stack([table, *extra.values()])
     write_csv(out / "timeseries.csv", TIMESERIES_COLUMNS + tuple(extra), table)
+    interchange.write(ev, out)
     content = summary(result, model) | _json_ready(sections or {})
     (out / "results.json").write_text(json.dumps(content, indent=2) + "\n", encoding="utf-8")
 

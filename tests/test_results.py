@@ -76,7 +76,8 @@ def table(out: Path) -> dict[str, np.ndarray]:
 
 def test_files_are_written(out: Path) -> None:
     names = {p.name for p in out.iterdir()}
-    assert names == {"results.json", "timeseries.csv", "trajectory.npz", "model.xml"}
+    assert names == {"results.json", "timeseries.csv", "trajectory.npz", "model.xml",
+                     "motion.mot", "moments.sto"}
 
 
 def test_write_read_round_trip(result: Result, out: Path) -> None:

@@ -1,0 +1,75 @@
+"""OpenSim motion files: format, labels, row count and values against timeseries.csv."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liftmj import ga
+from liftmj.solve import solve
+from liftmj.task import JOINTS, Task
+
+RTOL_VALUES = 1e-12  # both files print full float precision
+UPRIGHT_DEG = np.array([90.0, 180.0, 180.0, 0.0, 180.0])  # paper angles at qpos = 0
+TINY = ga.GAConfig.default().replace(population=8, generations=2, polish=None)
+
+
+def _read_storage(path: Path) -> tuple[dict[str, str], list[str], np.ndarray, str]:
+    """Parse an OpenSim Storage text file by hand: header fields, labels, values, name."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    end = lines.index("endheader")
+    fields = dict(line.split("=", 1) for line in lines[1:end])
+    labels = lines[end + 1].split("\t")
+    values = np.array([[float(x) for x in row.split("\t")] for row in lines[end + 2:]])
+    return fields, labels, values, lines[0]
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("interchange")
+    solve(Task.sample(), seed=0, ga_config=TINY).write(str(out))
+    return out
+
+
+@pytest.fixture(scope="module")
+def timeseries(folder: Path) -> dict[str, np.ndarray]:
+    with open(folder / "timeseries.csv", newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+@pytest.mark.parametrize(("name", "degrees", "labels"), [
+    ("motion.mot", "yes", list(JOINTS)),
+    ("moments.sto", "no", [f"{j}_moment" for j in JOINTS]),
+])
+def test_header_labels_and_rows(folder: Path, timeseries: dict[str, np.ndarray], name: str,
+                                degrees: str, labels: list[str]) -> None:
+    fields, got_labels, values, _ = _read_storage(folder / name)
+    assert fields["version"] == "1"
+    assert fields["inDegrees"] == degrees
+    assert got_labels == ["time", *labels]
+    assert int(fields["nRows"]) == len(values) == len(timeseries["time_s"])
+    assert int(fields["nColumns"]) == values.shape[1] == len(labels) + 1
+    np.testing.assert_allclose(values[:, 0], timeseries["time_s"], rtol=RTOL_VALUES)
+
+
+def test_values_match_timeseries(folder: Path, timeseries: dict[str, np.ndarray]) -> None:
+    _, _, motion, _ = _read_storage(folder / "motion.mot")
+    _, _, moments, _ = _read_storage(folder / "moments.sto")
+    for i, j in enumerate(JOINTS):
+        # motion.mot holds the OpenSim twin's coordinates: paper angle minus upright.
+        np.testing.assert_allclose(motion[:, 1 + i] + UPRIGHT_DEG[i],
+                                   timeseries[f"{j}_angle_deg"], rtol=RTOL_VALUES, atol=1e-9)
+        np.testing.assert_allclose(moments[:, 1 + i], timeseries[f"{j}_moment_Nm"],
+                                   rtol=RTOL_VALUES, atol=1e-9)
+
+
+def test_opensim_reads_both_files(folder: Path) -> None:
+    osim = pytest.importorskip("opensim")
+    for name, label in (("motion.mot", "knee"), ("moments.sto", "knee_moment")):
+        table = osim.TimeSeriesTable(str(folder / name))
+        assert table.getNumRows() == _read_storage(folder / name)[2].shape[0]
+        assert label in list(table.getColumnLabels())
