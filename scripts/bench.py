@@ -56,15 +56,15 @@ COST_MODULES = ("anthropometry", "cost", "dynamics", "model", "strength", "task"
 CACHE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "renders",
                      "bench_best_known.json")
 
-# Budgets of about equal wall time (~2.3-2.6 s per solve on this 2-core machine when it is
-# quiet). One GA generation evaluates 38 trajectories in one batched call (~7 ms); the
-# l-bfgs-b polish evaluates 21 per call (~4.4 ms, about 100 calls for 2100 rows); the
-# single-row Powell / Nelder-Mead polish pays ~0.4 ms per trajectory, so 1000 of them cost
-# about as much as 2100 batched rows.
-GA_ONLY_GENERATIONS = 300  # 40 + 300 * 38 = 11440 evaluations (the default's budget)
-POLISHED_GENERATIONS = 220  # 8400 GA evaluations + the polish
+# Budgets of about the default's wall time (~0.9 s per solve on this 2-core machine when it
+# is quiet) and evaluation count (~4400). One GA generation evaluates 38 trajectories in one
+# batched call (~7 ms); the l-bfgs-b polish evaluates 21 per call (~4.4 ms, about 100 calls
+# for 2100 rows); the single-row Powell / Nelder-Mead polish pays ~0.4 ms per trajectory, so
+# 1100 of them cost about as much as 2100 batched rows.
+GA_ONLY_GENERATIONS = 115  # 40 + 115 * 38 = 4410 evaluations (the default's 4420)
+POLISHED_GENERATIONS = 60  # the default's GA: 2320 evaluations + the polish
 LBFGSB_ROWS = 2100  # 100 function-and-gradient evaluations of 21 rows
-SINGLE_ROW_POLISH = 1000  # Powell / Nelder-Mead (1, d) calls
+SINGLE_ROW_POLISH = 1100  # Powell / Nelder-Mead (1, d) calls
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,20 +83,16 @@ def configurations(quick: bool) -> list[Config]:
     g_pol = 25 if quick else POLISHED_GENERATIONS
     rows = 420 if quick else LBFGSB_ROWS
     single = 200 if quick else SINGLE_ROW_POLISH
-    base = dict(stall_generations=None)
+    base = dict(stall_generations=None, polish=None)
     binary = ga.GAConfig.default(generations=g_only, **base)
     real = ga.GAConfig.default(encoding="real", crossover="sbx", generations=g_only, **base)
     return [
-        Config("default", ga.GAConfig.default(), note="GAConfig.default() as shipped"),
-        Config("default+l-bfgs-b", ga.GAConfig.default(polish="l-bfgs-b",
-                                                       polish_evaluations=rows),
-               note="default + batched L-BFGS-B polish"),
+        Config("default", ga.GAConfig.default(),
+               note="GAConfig.default() as shipped: binary GA + batched L-BFGS-B polish"),
         Config("paper", ga.GAConfig.paper(), note="GAConfig.paper() as stated (50 x 80)"),
         Config("paper@budget", ga.GAConfig.paper(generations=(40 + g_only * 38) // 50),
                note="paper preset at the GA-only budget"),
         Config("binary", binary, note="binary GA only"),
-        Config("binary+l-bfgs-b",
-               binary.replace(generations=g_pol, polish="l-bfgs-b", polish_evaluations=rows)),
         Config("binary+powell",
                binary.replace(generations=g_pol, polish="powell", polish_evaluations=single)),
         Config("binary+nelder-mead",
@@ -392,7 +388,7 @@ def print_report(report: dict) -> None:
     print(f"  dynamics speed-up {dyn['ratio']:.2f} x >= {GOAL_DYNAMICS_RATIO:g} x: "
           f"{_mark(goals['dynamics'])}")
     best_row = goals["best_config"]
-    print(f"  best configuration meeting both goals at <= {GOAL_WALL_S:g} s: "
+    print(f"  fastest configuration meeting both goals: "
           f"{best_row or 'none'}")
 
 
@@ -419,8 +415,8 @@ def main(argv: list[str] | None = None) -> int:
     table = bench_optimisers(task, seeds, best["J"], args.quick, log)
     default = table[0]
     meeting = [r for r in table if r["wall_ok"] and r["gap_ok"]]
-    best_row = min(meeting, key=lambda r: (r["median_gap"], r["median_wall_s"]),
-                   default=None)
+    # The configurations have about equal budgets; the fastest that meets both goals wins.
+    best_row = min(meeting, key=lambda r: r["median_wall_s"], default=None)
     report = {
         "liftmj": liftmj.__version__,
         "mujoco": mujoco.__version__,
