@@ -55,9 +55,9 @@ def _vec3(osim: Any, v: np.ndarray) -> Any:
 
 def _inertia(osim: Any, m: mujoco.MjModel, body: int) -> Any:
     """The body's inertia about its COM, in its (rotated) OpenSim body frame."""
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, m.body_iquat[body])
-    rot = rot.reshape(3, 3)
+    flat = np.zeros(9)
+    mujoco.mju_quat2Mat(flat, m.body_iquat[body])
+    rot = flat.reshape(3, 3)
     full = ROTATION @ rot @ np.diag(m.body_inertia[body]) @ rot.T @ ROTATION.T
     return osim.Inertia(full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2])
 
@@ -109,7 +109,7 @@ def build(
             axis = ROTATION @ m.jnt_axis[j]
             if not np.allclose(np.abs(axis), [0.0, 0.0, 1.0]):
                 raise ValueError(f"joint {m.joint(j).name!r}: axis must be ±y in MuJoCo")
-            turn = _vec3(osim, [0.0, 0.0, 0.0] if axis[2] > 0 else [np.pi, 0.0, 0.0])
+            turn = _vec3(osim, np.array([0.0, 0.0, 0.0] if axis[2] > 0 else [np.pi, 0.0, 0.0]))
             jname = m.joint(j).name
             joint = osim.PinJoint(jname, parent, location, turn, body, osim.Vec3(0), turn)
             coord = joint.updCoordinate()

@@ -173,12 +173,12 @@ def write(
     qpos = lmodel.paper_to_qpos(ev.angle)
     coefficients = (np.zeros((len(JOINTS), 0)) if result.source == "measured"
                     else Planner(result.task).coefficients(result.genes))
-    np.savez(
-        out / "trajectory.npz",
-        time=ev.time_s, qpos=qpos, qvel=ev.velocity, qacc=ev.acceleration,
-        qfrc_inverse=ev.moment, joint_names=np.array(JOINTS), genes=result.genes,
-        coefficients=coefficients, **(arrays or {}),
-    )
+    npz: dict[str, np.ndarray] = {
+        "time": ev.time_s, "qpos": qpos, "qvel": ev.velocity, "qacc": ev.acceleration,
+        "qfrc_inverse": ev.moment, "joint_names": np.array(JOINTS), "genes": result.genes,
+        "coefficients": coefficients, **(arrays or {}),
+    }
+    np.savez(out / "trajectory.npz", **npz)  # type: ignore[arg-type]
     extra = columns or {}
     table = timeseries(ev)
     if extra:
@@ -210,7 +210,7 @@ def read(out_dir: str | os.PathLike[str]) -> Result:
         return measured.result(task, kin, wall_s=opt["wall_s"])
     genes = npz["genes"]
     history = tuple(
-        ga.Generation(**{k: (np.inf if v is None else v) for k, v in g.items()})
+        ga.Generation(**{k: (np.inf if v is None else v) for k, v in g.items()})  # type: ignore[arg-type]
         for g in opt["history"]
     )
     cost = Problem(task).evaluate(genes)

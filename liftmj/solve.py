@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from collections.abc import Callable
 
@@ -61,14 +62,14 @@ class Result:
     report: Evaluation
     source: str = "predicted"
 
-    def write(self, out_dir: str) -> None:
+    def write(self, out_dir: str | os.PathLike[str]) -> None:
         """Write the result files (see `liftmj.results`)."""
         from liftmj import results  # results imports this module's Result
 
         results.write(self, out_dir)
 
     @classmethod
-    def read(cls, out_dir: str) -> Result:
+    def read(cls, out_dir: str | os.PathLike[str]) -> Result:
         """Load a result folder written by `write`."""
         from liftmj import results
 

@@ -274,11 +274,11 @@ class Task:
             raise _fail("free_end_acceleration", self.free_end_acceleration, "true or false")
         for name in ("start_deg", "end_deg"):
             for joint, angle in zip(JOINTS, getattr(self, name), strict=True):
-                lo, hi = self.ranges_deg[joint]
-                if not lo <= angle <= hi:
+                low, high = self.ranges_deg[joint]
+                if not low <= angle <= high:
                     raise _fail(
                         f"{name}[{joint}]", angle,
-                        f"an angle within the joint range [{lo:g}, {hi:g}] deg "
+                        f"an angle within the joint range [{low:g}, {high:g}] deg "
                         f"(widen ranges_deg.{joint} if this posture is intended)",
                     )
 

@@ -125,7 +125,7 @@ def _actuator_ids(model: mujoco.MjModel) -> np.ndarray:
 
 def discrete_torques(
     model: mujoco.MjModel, planner: Planner, genes: np.ndarray, *, timestep_s: float = TIMESTEP_S
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """Torques that make semi-implicit Euler reproduce the plan at the step times.
 
     Returns:
