@@ -19,8 +19,12 @@ def verification(section: dict[str, Any]) -> str:
             continue
         part = section[name]
         worst = max(part["max_error_deg"].values())
-        lines.append(f"  {name:<17} {part['integrator']:<20} h = {part['timestep_s'] * 1e3:.2f} ms"
-                     f"   max angle error {worst:.3g} deg ({part['worst_joint']})")
+        line = (f"  {name:<17} {part['integrator']:<20} h = {part['timestep_s'] * 1e3:.2f} ms"
+                f"   max angle error {worst:.3g} deg ({part['worst_joint']})")
+        if part.get("first_shortfall_time_s") is not None:
+            line += (f"; falls 1 deg behind at {part['first_shortfall_time_s']:.2f} s: the plan "
+                     "needs more than the subject's strength")
+        lines.append(line)
     if "saved_files" in section:
         saved = section["saved_files"]
         lines.append(f"  saved files       moments vs model.xml {saved['moment_mismatch_rel']:.2g} "
