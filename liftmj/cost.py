@@ -130,10 +130,12 @@ class Problem:
         self.planner = Planner(task, samples=samples)
         self.model = lmodel.for_task(task)
         # The optimiser's cost needs no ground reaction: it runs on the fixed-foot model
-        # (5 dofs); full evaluations add the ground-reaction joints (8 dofs).
-        self.dynamics = InverseDynamics(self.model, nthread=nthread)
-        self.ground_dynamics = InverseDynamics(lmodel.for_task(task, ground_reaction=True),
-                                               nthread=nthread)
+        # (5 dofs, without drawing elements); full evaluations add the ground-reaction joints
+        # (8 dofs).
+        self.dynamics = InverseDynamics(lmodel.for_task(task, dynamics_only=True),
+                                        nthread=nthread)
+        self.ground_dynamics = InverseDynamics(
+            lmodel.for_task(task, ground_reaction=True, dynamics_only=True), nthread=nthread)
         sub = task.subject
         self.strength = JointStrength.for_subject(
             mass_kg=sub.mass_kg, stature_m=sub.stature_m, age_years=sub.age_years,

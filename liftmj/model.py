@@ -151,14 +151,28 @@ def build_spec(subject: Subject, load: Load, *, ground_reaction: bool = False) -
     return spec
 
 
-def build(subject: Subject, load: Load, *, ground_reaction: bool = False) -> mujoco.MjModel:
-    """Compile the scaled model (see `build_spec`)."""
-    return build_spec(subject, load, ground_reaction=ground_reaction).compile()
+def build(subject: Subject, load: Load, *, ground_reaction: bool = False,
+          dynamics_only: bool = False) -> mujoco.MjModel:
+    """Compile the scaled model (see `build_spec`).
+
+    With `dynamics_only`, the drawing elements (geoms, sites, lights, cameras) and the motors
+    are left out: the bodies, joints and inertias, and so every dynamics quantity liftmj
+    reads, are the same (geoms carry no mass here and contacts are off), and the forward
+    pass that the optimiser runs tens of thousands of times is about 10 % cheaper.
+    """
+    spec = build_spec(subject, load, ground_reaction=ground_reaction)
+    if dynamics_only:
+        for group in (spec.actuators, spec.geoms, spec.sites, spec.lights, spec.cameras):
+            for element in list(group):
+                spec.delete(element)
+    return spec.compile()
 
 
-def for_task(task: Task, *, ground_reaction: bool = False) -> mujoco.MjModel:
-    """The scaled model of a task's subject and load."""
-    return build(task.subject, task.load, ground_reaction=ground_reaction)
+def for_task(task: Task, *, ground_reaction: bool = False,
+             dynamics_only: bool = False) -> mujoco.MjModel:
+    """The scaled model of a task's subject and load (see `build`)."""
+    return build(task.subject, task.load, ground_reaction=ground_reaction,
+                 dynamics_only=dynamics_only)
 
 
 def _numbers(values: np.ndarray) -> str:
