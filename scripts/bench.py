@@ -49,6 +49,7 @@ from liftmj.solve import solve
 GOAL_WALL_S = 3.0  # median wall time of solve() with the default settings
 GOAL_GAP = 0.01  # every seed's J within 1 % of the best-known optimum
 GOAL_DYNAMICS_RATIO = 3.0  # production vs naive mj_inverse loop
+EQUAL_WALL = 1.2  # "about equal wall time": within this factor of the default's median
 
 #: Modules whose source defines the cost (part of the cache key of the best-known optimum).
 COST_MODULES = ("anthropometry", "cost", "dynamics", "model", "strength", "task", "trajectory")
@@ -388,7 +389,7 @@ def print_report(report: dict) -> None:
     print(f"  dynamics speed-up {dyn['ratio']:.2f} x >= {GOAL_DYNAMICS_RATIO:g} x: "
           f"{_mark(goals['dynamics'])}")
     best_row = goals["best_config"]
-    print(f"  fastest configuration meeting both goals: "
+    print(f"  best configuration at about equal wall time (<= {EQUAL_WALL:g}x the default's): "
           f"{best_row or 'none'}")
 
 
@@ -415,8 +416,10 @@ def main(argv: list[str] | None = None) -> int:
     table = bench_optimisers(task, seeds, best["J"], args.quick, log)
     default = table[0]
     meeting = [r for r in table if r["wall_ok"] and r["gap_ok"]]
-    # The configurations have about equal budgets; the fastest that meets both goals wins.
-    best_row = min(meeting, key=lambda r: r["median_wall_s"], default=None)
+    # Best at about equal wall time: among the configurations that meet both goals within
+    # 1.2x the default's median wall time, the smallest median gap.
+    equal = [r for r in meeting if r["median_wall_s"] <= EQUAL_WALL * default["median_wall_s"]]
+    best_row = min(equal, key=lambda r: (r["median_gap"], r["median_wall_s"]), default=None)
     report = {
         "liftmj": liftmj.__version__,
         "mujoco": mujoco.__version__,
