@@ -160,17 +160,14 @@ def write_outputs(
     sections = assessed | (sections or {})
     with atomic_folder(out_dir) as tmp:
         start = time.perf_counter()
-        results.write(result, tmp, sections=sections, arrays=_replay_arrays(replays),
-                      columns=columns)
         if outputs.plots:
             _write_plots(result, tmp)
         if outputs.video:
+            # Rendered before results.json is written, so that it is written once.
             sections["render"] = render_outputs(tmp, motion, result.task, outputs, log)
-            data = json.loads((tmp / "results.json").read_text(encoding="utf-8"))
-            data["render"] = sections["render"]
-            data["outputs_wall_s"] = time.perf_counter() - start
-            (tmp / "results.json").write_text(json.dumps(data, indent=2) + "\n",
-                                              encoding="utf-8")
+            sections["outputs_wall_s"] = time.perf_counter() - start
+        results.write(result, tmp, sections=sections, arrays=_replay_arrays(replays),
+                      columns=columns)
     return json.loads((Path(out_dir) / "results.json").read_text(encoding="utf-8"))
 
 
