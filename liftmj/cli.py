@@ -74,10 +74,12 @@ def _add_task_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--objective", metavar="mur|moment",
                    help="mur: ∫Σ(M/S)² dt (the paper's); moment: ∫ΣM² dt (N²·m²·s)")
     g.add_argument("--samples", type=int, metavar="K", help="integration intervals over the lift")
-    g.add_argument("--basis", metavar="poly",
-                   help="trajectory family (poly: polynomial through interior angle knots)")
+    g.add_argument("--basis", metavar="poly|bspline",
+                   help="trajectory family (poly: polynomial through interior angle knots; "
+                        "bspline: cubic B-spline through interior control points)")
     g.add_argument("--basis-size", type=int, metavar="N",
-                   help="free trajectory parameters per joint (2 = the paper's 7th order)")
+                   help="free trajectory parameters per joint (2 = the paper's 7th order; "
+                        "more than 4 are solved coarse to fine)")
     g.add_argument("--free-end-acceleration", action=argparse.BooleanOptionalAction,
                    help="do not fix start/end angular accelerations")
     g.add_argument("--frequency", type=float, metavar="PER_MIN",

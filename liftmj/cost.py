@@ -34,6 +34,13 @@ from liftmj.trajectory import Planner, Samples
 #: Penalty (constraint) types, in reporting order.
 CONSTRAINTS: tuple[str, ...] = ("range", "strength", "balance", "penetration")
 
+#: Perturbed trajectories behind one `Problem.jacobian`: ± each of 3 orders × 5 joints.
+JACOBIAN_ROWS = 30
+
+#: Central-difference step of the state in `Problem.jacobian`, rad (÷ T per time
+#: derivative): about eps**(1/3), which balances truncation and rounding error.
+_STATE_STEP = 6e-6
+
 #: Segments the load must not enter: (name, lower end, upper end in `Kinetics.points`,
 #: whether the load must stay in front). The shank (ankle→knee) and trunk (hip→shoulder)
 #: point upward-forward throughout a lift, so their front normal is their direction turned
@@ -118,6 +125,9 @@ class Problem:
         strength: The subject's joint strength.
     """
 
+    #: Cost evaluations one `jacobian` call is worth (its perturbed trajectories).
+    jacobian_rows: int = JACOBIAN_ROWS
+
     def __init__(self, task: Task, *, samples: int | None = None, nthread: int | None = None):
         """Build the model, trajectory matrices and strength of a task.
 
@@ -201,19 +211,73 @@ class Problem:
         """∫ f dt for f of shape (..., k+1) -> (...)."""
         return per_instant @ self._weights
 
-    def _terms(self, kin: Samples, k: Kinetics) -> tuple[dict, np.ndarray, dict]:
+    def _instant(self, kin: Samples, k: Kinetics) -> tuple[np.ndarray, np.ndarray, dict]:
+        """Per instant: the effort's parts (M/S or M, (..., k+1, 5)), strength, violations."""
         strength = self.strength(kin.angle, kin.velocity, k.moment)
         mur = np.abs(k.moment) / strength
-        if self.task.objective == "mur":
-            effort = np.sum(mur**2, axis=-1)
-        else:
-            effort = np.sum(k.moment**2, axis=-1)
-        viol = self._violations(kin, k, mur)
+        effort = mur if self.task.objective == "mur" else k.moment
+        return effort, strength, self._violations(kin, k, mur)
+
+    def _terms(self, kin: Samples, k: Kinetics) -> tuple[dict, np.ndarray, dict]:
+        effort, strength, viol = self._instant(kin, k)
         weights = dataclasses.asdict(self.task.penalties)
-        terms = {"effort": self._integrate(effort)}
+        terms = {"effort": self._integrate(np.sum(effort**2, axis=-1))}
         for name in CONSTRAINTS:
             terms[name] = weights[name] * self._integrate(np.sum(viol[name] ** 3, axis=-1))
         return terms, strength, viol
+
+    def _residuals(self, kin: Samples) -> np.ndarray:
+        """(..., k+1, m) residuals per instant: √w_t·effort, √(w_c·w_t)·v^1.5 per penalty."""
+        effort, _, viol = self._instant(kin, self._kinetics(kin))
+        root_w = np.sqrt(self._weights)[:, None]
+        weights = dataclasses.asdict(self.task.penalties)
+        parts = [root_w * effort] + [np.sqrt(weights[name]) * root_w * viol[name] ** 1.5
+                                     for name in CONSTRAINTS if weights[name] > 0]
+        return np.concatenate(parts, axis=-1)
+
+    def residuals(self, genes: np.ndarray) -> np.ndarray:
+        """Least-squares form of the cost: residuals r with Σ r² = J.
+
+        Args:
+            genes: (n, n_genes) gene vectors (or one, (n_genes,)).
+
+        Returns:
+            (n, m) residuals (or (m,)); m = (k+1) × (5 + the penalty columns with a
+            non-zero weight), instant-major.
+        """
+        g = np.asarray(genes, dtype=float)
+        g2 = g[None] if g.ndim == 1 else g
+        self.evaluations += len(g2)
+        r = self._residuals(self.planner.sample(g2)).reshape(len(g2), -1)
+        return r[0] if g.ndim == 1 else r
+
+    def jacobian(self, genes: np.ndarray) -> np.ndarray:
+        """∂r/∂genes of `residuals` at one gene vector, (m, n_genes).
+
+        Every residual at an instant depends only on the state (θ, θ̇, θ̈) at that instant,
+        and the state is linear in the genes. So the per-instant derivatives come from
+        central differences in each of the 15 state variables (JACOBIAN_ROWS perturbed
+        trajectories in one batched call, whatever the gene count), chained with the
+        planner's constant gene matrices. The moment is linear in θ̈ and quadratic in θ̇,
+        where central differences are exact; in θ the error is O(step²).
+        """
+        g = np.asarray(genes, dtype=float).reshape(1, -1)
+        kin = self.planner.sample(g)
+        state = np.stack([kin.angle[0], kin.velocity[0], kin.acceleration[0]])  # (3, k+1, 5)
+        step = _STATE_STEP / self.planner.duration_s ** np.arange(3)  # rad, rad/s, rad/s²
+        probes = np.repeat(state[None], JACOBIAN_ROWS, axis=0).reshape(3, 5, 2, *state.shape)
+        for order in range(3):
+            for joint in range(len(JOINTS)):
+                probes[order, joint, 0, order, :, joint] += step[order]
+                probes[order, joint, 1, order, :, joint] -= step[order]
+        probes = probes.reshape(JACOBIAN_ROWS, *state.shape)
+        self.evaluations += JACOBIAN_ROWS
+        r = self._residuals(Samples(kin.time_s, probes[:, 0], probes[:, 1], probes[:, 2]))
+        r = r.reshape(3, 5, 2, *r.shape[1:])
+        d = (r[:, :, 0] - r[:, :, 1]) / (2.0 * step[:, None, None, None])  # (3, 5, k+1, m)
+        jac = sum(np.einsum("jtm,tk->tmjk", d[order], matrix)
+                  for order, matrix in enumerate(self.planner.gene_matrices))
+        return jac.reshape(-1, g.shape[1])
 
     def cost(self, genes: np.ndarray) -> np.ndarray | float:
         """J of one gene vector (-> float) or of a population (n, n_genes) (-> (n,)).
@@ -280,4 +344,4 @@ class Problem:
         )
 
 
-__all__ = ["CONSTRAINTS", "JOINTS", "Evaluation", "Problem"]
+__all__ = ["CONSTRAINTS", "JACOBIAN_ROWS", "JOINTS", "Evaluation", "Problem"]

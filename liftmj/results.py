@@ -10,8 +10,11 @@
   to increase the paper's angle);
 - `trajectory.npz`: `time`, `qpos`, `qvel`, `qacc`, `qfrc_inverse` in the MuJoCo
   coordinates of `model.xml`, `joint_names`, `genes`, `coefficients` (the polynomial
-  coefficients a_ij of θ_i(t) = Σ_j a_ij t^j, rad, t in s; a measured motion has no genes
-  and (5, 0) coefficients: its states are the measured ones);
+  coefficients a_ij of θ_i(t) = Σ_j a_ij t^j, paper angles in rad, t in s; a measured
+  motion has no genes and (5, 0) coefficients: its states are the measured ones; a
+  `bspline` motion has (5, 0) coefficients and instead `spline_knots` (s) and
+  `spline_control` (5, n) control points of paper angles, rad: the cubic
+  `scipy.interpolate.BSpline(spline_knots, spline_control.T, 3)` is the motion);
 - `model.xml`: the scaled model; `mj_inverse` on the npz states reproduces `qfrc_inverse`;
 - `motion.mot` and `moments.sto`: the angles and moments as OpenSim motion files
   (`liftmj.interchange`).
@@ -37,7 +40,7 @@ from liftmj import ga, interchange, measured
 from liftmj import model as lmodel
 from liftmj.cost import Evaluation, Problem
 from liftmj.dynamics import energies
-from liftmj.solve import Result, report_problem
+from liftmj.solve import Level, Result, report_problem
 from liftmj.task import JOINTS, Task
 from liftmj.trajectory import Planner, Samples
 
@@ -120,6 +123,7 @@ def summary(result: Result, model: mujoco.MjModel) -> dict[str, Any]:
             "dynamics_samples": result.dynamics_samples,
             "wall_s": result.wall_s,
             "history": [dataclasses.asdict(g) for g in result.history],
+            "levels": [dataclasses.asdict(level) for level in result.levels],
         },
         "samples": {"cost": result.task.samples, "report": len(ev.time_s) - 1},
         "joints": joint_summary(ev),
@@ -147,6 +151,19 @@ def write_csv(path: Path, columns: tuple[str, ...], table: np.ndarray) -> None:
         w.writerows([repr(float(x)) for x in row] for row in table)
 
 
+def _curves(result: Result) -> dict[str, np.ndarray]:
+    """The planned motion in closed form: the power series of a `poly` basis (paper angles,
+    rad, t in s), or a `bspline`'s knots (s) and control points (rad); empty if measured."""
+    empty = np.zeros((len(JOINTS), 0))
+    if result.source == "measured":
+        return {"coefficients": empty}
+    planner = Planner(result.task)
+    if planner.basis.kind == "poly":
+        return {"coefficients": planner.coefficients(result.genes)}
+    knots, control = planner.spline(result.genes)
+    return {"coefficients": empty, "spline_knots": knots, "spline_control": control}
+
+
 def write(
     result: Result,
     out_dir: str | os.PathLike[str],
@@ -171,12 +188,10 @@ def write(
     model = mujoco.MjModel.from_xml_path(str(out / "model.xml"))
     ev = result.report
     qpos = lmodel.paper_to_qpos(ev.angle)
-    coefficients = (np.zeros((len(JOINTS), 0)) if result.source == "measured"
-                    else Planner(result.task).coefficients(result.genes))
     npz: dict[str, np.ndarray] = {
         "time": ev.time_s, "qpos": qpos, "qvel": ev.velocity, "qacc": ev.acceleration,
         "qfrc_inverse": ev.moment, "joint_names": np.array(JOINTS), "genes": result.genes,
-        "coefficients": coefficients, **(arrays or {}),
+        **_curves(result), **(arrays or {}),
     }
     np.savez(out / "trajectory.npz", **npz)  # type: ignore[arg-type]
     extra = columns or {}
@@ -220,5 +235,5 @@ def read(out_dir: str | os.PathLike[str]) -> Result:
         history=history, evaluations=opt["evaluations"],
         dynamics_samples=opt["dynamics_samples"], wall_s=opt["wall_s"], seed=opt["seed"],
         config=ga.GAConfig(**opt["settings"]), stop_reason=opt["stop_reason"],
-        report=report,
+        report=report, levels=tuple(Level(**level) for level in opt.get("levels", [])),
     )

@@ -3,6 +3,12 @@
 `solve(task)` runs the GA (`liftmj.ga`) on `Problem(task).cost`, one batched call per
 generation, and returns a `Result`: the best genes, J and its terms, the optimiser's
 history and counts, and the full time histories of the optimum on a fine report grid.
+
+A GA only searches well in a few dimensions (the paper's 10 genes; at 30–40 it no longer
+converges). A richer basis is therefore solved coarse to fine: the GA (and its polish)
+runs on the same family with about GA_MAX_GENES genes, and each finer level, up to the
+task's basis size, starts from the previous motion fitted onto it and is polished by
+trust-region least squares with the cost's own Jacobian (`Problem.jacobian`).
 """
 
 from __future__ import annotations
@@ -11,16 +17,40 @@ import dataclasses
 import math
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from liftmj import ga
 from liftmj.cost import Evaluation, Problem
-from liftmj.task import Task
+from liftmj.task import JOINTS, Task
 
 #: Rows per second of lift in the reported time histories (timeseries.csv).
 REPORT_RATE_HZ = 200.0
+
+#: Most genes the GA searches directly; richer bases are solved coarse to fine.
+GA_MAX_GENES = 20
+
+#: Evaluation budget (rows, Jacobians included) of the least-squares polish of each finer
+#: level: about 300 Gauss-Newton iterations.
+LEVEL_EVALUATIONS = 300 * (1 + Problem.jacobian_rows)
+
+
+@dataclasses.dataclass(frozen=True)
+class Level:
+    """One level of a coarse-to-fine solve.
+
+    Attributes:
+        basis_size: Genes per joint at this level.
+        J: Cost after the level (coarse levels: on at most the default task's samples).
+        evaluations: Cost evaluations (rows) the level used.
+        wall_s: Wall time of the level, s.
+    """
+
+    basis_size: int
+    J: float
+    evaluations: int
+    wall_s: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +75,8 @@ class Result:
             for a measured motion, the measured samples themselves.
         source: `predicted` (solved by the GA) or `measured` (`liftmj.measured`: no GA, empty
             genes and history, the angles kept in `report`).
+        levels: The coarse-to-fine levels, coarsest (the GA's) first; a single level when
+            the GA solved the task's basis directly.
     """
 
     task: Task
@@ -61,6 +93,7 @@ class Result:
     stop_reason: str
     report: Evaluation
     source: str = "predicted"
+    levels: tuple[Level, ...] = ()
 
     def write(self, out_dir: str | os.PathLike[str]) -> None:
         """Write the result files (see `liftmj.results`)."""
@@ -82,6 +115,18 @@ def report_problem(task: Task, *, nthread: int | None = None) -> Problem:
     return Problem(task, samples=samples, nthread=nthread)
 
 
+def levels(task: Task) -> tuple[int, ...]:
+    """Basis sizes solved in turn for a task, coarsest first, ending at its basis size.
+
+    The size halves (rounding up) from the task's until the GA's level has at most
+    GA_MAX_GENES genes; e.g. 30 -> (4, 8, 15, 30), and the paper's 2 -> (2,).
+    """
+    sizes = [task.basis_size]
+    while sizes[-1] * len(JOINTS) > GA_MAX_GENES:
+        sizes.append(math.ceil(sizes[-1] / 2))
+    return tuple(reversed(sizes))
+
+
 def solve(
     task: Task,
     *,
@@ -89,41 +134,75 @@ def solve(
     ga_config: ga.GAConfig | None = None,
     progress: Callable[[int, float], None] | None = None,
     nthread: int | None = None,
+    sizes: Sequence[int] | None = None,
 ) -> Result:
     """Find the optimal lift of a task.
 
     Args:
         task: The task.
         seed: Seed of the one `numpy.random.Generator` behind every random draw.
-        ga_config: GA settings (default `GAConfig.default()`).
-        progress: Called as progress(generation, best J) after every generation.
+        ga_config: GA settings of the first level (default `GAConfig.default()`).
+        progress: Called as progress(generation, best J) after every GA generation.
         nthread: Threads of the batched dynamics (default all CPUs; use 1 per worker when
             running cases in parallel).
+        sizes: Basis sizes to solve in turn, ending at the task's (default `levels(task)`);
+            `(task.basis_size,)` runs the GA on the task's basis directly.
 
     Returns:
         The result; the same seed and settings give the same result, bit for bit.
     """
     config = ga_config or ga.GAConfig.default()
-    problem = Problem(task, nthread=nthread)
+    plan = tuple(levels(task) if sizes is None else sizes)
+    if not plan or plan[-1] != task.basis_size or min(plan) < 1:
+        raise ValueError(f"sizes={plan!r} must be basis sizes >= 1 ending at the task's "
+                         f"basis_size={task.basis_size}")
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
-    out = ga.minimize(problem.cost, problem.bounds, config=config, rng=rng, progress=progress,
-                      initial=problem.planner.initial_genes()[None])
+    done: list[Level] = []
+    genes: np.ndarray | None = None
+    previous: Problem | None = None
+    evaluations = dynamics_samples = 0
+    for size in plan:
+        clock = time.perf_counter()
+        level = task.replace(basis_size=size)
+        if size != plan[-1]:  # coarse levels need no more samples than the default grid
+            level = level.replace(samples=min(task.samples, max(Task().samples,
+                                                                 2 * level.bspline_spans)))
+        problem = Problem(level, nthread=nthread)
+        if previous is None:
+            out = ga.minimize(problem, problem.bounds, config=config, rng=rng,
+                              progress=progress, initial=problem.planner.initial_genes()[None])
+            genes, history, stop_reason = out.x, out.history, out.stop_reason
+        else:
+            assert genes is not None
+            fitted = problem.planner.fit(
+                previous.planner.sample(genes, time_s=problem.planner.time_s).angle)
+            genes, _, _ = ga.least_squares(problem, fitted, problem.bounds,
+                                           max_evaluations=LEVEL_EVALUATIONS,
+                                           f0=float(problem.cost(fitted)))
+        evaluations += problem.evaluations
+        dynamics_samples += problem.dynamics_samples
+        done.append(Level(basis_size=size, J=float(problem.cost(genes)),
+                          evaluations=problem.evaluations,
+                          wall_s=time.perf_counter() - clock))
+        previous = problem
     wall = time.perf_counter() - start
-    best = problem.evaluate(out.x)
-    report = report_problem(task, nthread=nthread).evaluate(out.x)
+    assert genes is not None and previous is not None
+    best = previous.evaluate(genes)
+    report = report_problem(task, nthread=nthread).evaluate(genes)
     return Result(
         task=task,
-        genes=out.x,
+        genes=genes,
         J=best.J,
         terms=best.terms,
         violations=report.violations,  # on the fine grid: nothing slips between samples
-        history=out.history,
-        evaluations=problem.evaluations,
-        dynamics_samples=problem.dynamics_samples,
+        history=history,
+        evaluations=evaluations,
+        dynamics_samples=dynamics_samples,
         wall_s=wall,
         seed=seed,
         config=config,
-        stop_reason=out.stop_reason,
+        stop_reason=stop_reason,
         report=report,
+        levels=tuple(done),
     )

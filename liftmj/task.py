@@ -25,7 +25,9 @@ JOINTS: tuple[str, ...] = ("ankle", "knee", "hip", "shoulder", "elbow")
 GENDERS = ("male", "female")
 STRENGTH_KINDS = ("dynamic", "static")
 OBJECTIVES = ("mur", "moment")
-BASES = ("poly",)
+BASES = ("poly", "bspline")
+#: Largest basis_size per family: degree-17 polynomials are already ill-conditioned.
+_MAX_BASIS_SIZE = {"poly": 12, "bspline": 100}
 COUPLINGS = ("good", "fair", "poor")
 
 # Accepted ranges of the scalar inputs: (low, high, inclusive-low). Wide enough for adults,
@@ -210,11 +212,12 @@ class Task:
         ranges_deg: Joint ranges by joint name, (low, high) degrees.
         penalties: Constraint penalty weights.
         samples: Number of integration intervals k over the lift.
-        basis: Trajectory family (`poly`: polynomial through interior angle knots).
+        basis: Trajectory family (`poly`: polynomial through interior angle knots;
+            `bspline`: clamped cubic B-spline through interior control points).
         basis_size: Free parameters per joint (2 with fixed end accelerations is the paper's
             7th-order polynomial).
         free_end_acceleration: If true, end accelerations are not fixed; the basis uses
-            two more interior knots instead.
+            a lower degree (poly) or two fewer control points (bspline) instead.
         niosh: Work organisation for the NIOSH lifting equation.
     """
 
@@ -266,12 +269,18 @@ class Task:
             raise _fail("samples", samples, f"a whole number in [{lo}, {hi}]")
         set_("samples", int(samples))
         set_("basis", _choice("basis", self.basis, BASES))
-        size = self.basis_size
-        if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not 1 <= size <= 12:
-            raise _fail("basis_size", size, "a whole number of parameters per joint in [1, 12]")
+        size, most = self.basis_size, _MAX_BASIS_SIZE[self.basis]
+        if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not 1 <= size <= most:
+            raise _fail("basis_size", size,
+                        f"a whole number of parameters per joint in [1, {most}] ({self.basis})")
         set_("basis_size", int(size))
         if not isinstance(self.free_end_acceleration, bool):
             raise _fail("free_end_acceleration", self.free_end_acceleration, "true or false")
+        if self.basis == "bspline" and self.samples < 2 * self.bspline_spans:
+            # Fewer than two samples per knot span leave the cost blind between samples.
+            raise _fail("samples", self.samples,
+                        f"at least {2 * self.bspline_spans} (2 per knot span of a bspline of "
+                        f"size {size}); raise cost.samples or lower trajectory.basis_size")
         for name in ("start_deg", "end_deg"):
             for joint, angle in zip(JOINTS, getattr(self, name), strict=True):
                 low, high = self.ranges_deg[joint]
@@ -281,6 +290,11 @@ class Task:
                         f"an angle within the joint range [{low:g}, {high:g}] deg "
                         f"(widen ranges_deg.{joint} if this posture is intended)",
                     )
+
+    @property
+    def bspline_spans(self) -> int:
+        """Knot spans of the `bspline` basis: its control points minus the cubic's degree."""
+        return self.basis_size + (4 if self.free_end_acceleration else 6) - 3
 
     @staticmethod
     def _checked_ranges(ranges: Any) -> dict[str, tuple[float, float]]:

@@ -39,5 +39,9 @@ Layout: `config` (GAConfig and its presets), `coding` (binary / Gray chromosomes
 from liftmj.ga.coding import decode, encode
 from liftmj.ga.config import GAConfig
 from liftmj.ga.loop import GAResult, Generation, minimize
+from liftmj.ga.polish import LeastSquaresCost, least_squares
 
-__all__ = ["GAConfig", "GAResult", "Generation", "decode", "encode", "minimize"]
+__all__ = [
+    "GAConfig", "GAResult", "Generation", "LeastSquaresCost", "decode", "encode",
+    "least_squares", "minimize",
+]

@@ -15,7 +15,7 @@ _BINARY_CROSSOVERS = ("single_point", "uniform")
 _REAL_CROSSOVERS = ("sbx", "blx")
 _BINARY_MUTATIONS = ("bitflip",)
 _REAL_MUTATIONS = ("polynomial", "gaussian")
-_POLISH_METHODS = ("nelder-mead", "powell", "l-bfgs-b")
+_POLISH_METHODS = ("nelder-mead", "powell", "l-bfgs-b", "least-squares")
 
 
 def _bad(name: str, value: object, accepted: str) -> ValueError:
@@ -73,12 +73,18 @@ class GAConfig:
             is the best at the last significant improvement (so slow creep accumulates).
         stall_atol: Absolute part of the stall tolerance (>= 0).
         target: Stop with ``"target"`` as soon as the best cost is <= target; ``None`` disables.
-        polish: ``None``, ``"nelder-mead"``, ``"powell"`` or ``"l-bfgs-b"``: refine the GA's
-            best with :func:`scipy.optimize.minimize` inside the bounds. ``"l-bfgs-b"`` takes
+        polish: ``None``, ``"nelder-mead"``, ``"powell"``, ``"l-bfgs-b"`` or
+            ``"least-squares"``: refine the GA's
+            best inside the bounds (:func:`scipy.optimize.minimize` or, for
+            ``"least-squares"``, :func:`scipy.optimize.least_squares`). ``"l-bfgs-b"`` takes
             its gradient from central differences (step ``6e-6`` of each gene's range,
             one-sided at a bound) evaluated with the point in ONE batched cost call of
             ``2 d + 1`` rows, so it suits costs whose per-call overhead dominates; the
-            cost should be smooth (C1) near the optimum. The polished point (the best point
+            cost should be smooth (C1) near the optimum. ``"least-squares"`` runs
+            bounded trust-region Gauss-Newton (`scipy.optimize.least_squares`, trf) on a
+            cost that is a sum of squares and offers ``residuals``, ``jacobian`` and
+            ``jacobian_rows`` (see `liftmj.ga.polish.LeastSquaresCost`); it suits many
+            genes, since its Jacobian need not cost 2 d rows. The polished point (the best point
             seen, probes included) is returned only if it is strictly better than the GA's
             best.
         polish_evaluations: Hard cap on cost evaluations (rows) spent by the polish (>= 1);

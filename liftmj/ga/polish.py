@@ -1,11 +1,13 @@
-"""Local polish of the GA's best with `scipy.optimize.minimize` inside the bounds: Nelder-Mead or
-Powell on single rows, or L-BFGS-B with batched central-difference gradients."""
+"""Local polish of the GA's best inside the bounds: `scipy.optimize.minimize` (Nelder-Mead or
+Powell on single rows, or L-BFGS-B with batched central-difference gradients), or bounded
+trust-region least squares (`scipy.optimize.least_squares`) on a cost that offers its
+residuals and their Jacobian."""
 
 from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from scipy import optimize
@@ -31,6 +33,27 @@ class _PolishBudgetError(Exception):
     """Raised inside the polish objective when its evaluation budget is spent."""
 
 
+@runtime_checkable
+class LeastSquaresCost(Protocol):
+    """A cost J(x) = Σ r(x)² that offers r and ∂r/∂x (as `liftmj.cost.Problem` does).
+
+    Attributes:
+        jacobian_rows: Cost evaluations (rows) one `jacobian` call is worth.
+    """
+
+    jacobian_rows: int
+
+    def __call__(self, x: np.ndarray) -> Any: ...
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        """(m,) residuals at one point x (d,)."""
+        ...
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """(m, d) Jacobian of the residuals at one point x (d,)."""
+        ...
+
+
 def _polish(
     cost: CostFunction,
     x0: np.ndarray,
@@ -41,6 +64,13 @@ def _polish(
     """Locally refine ``x0``; return (best x, best f, evaluations used)."""
     if config.polish == "l-bfgs-b":
         return _polish_lbfgsb(cost, x0, f0, bounds, config.polish_evaluations)
+    if config.polish == "least-squares":
+        if not isinstance(cost, LeastSquaresCost):
+            raise TypeError("polish='least-squares' needs a cost with residuals(x), "
+                            "jacobian(x) and jacobian_rows (liftmj.cost.Problem has them); "
+                            "use polish='l-bfgs-b' for a plain cost")
+        return least_squares(cost, x0, bounds, max_evaluations=config.polish_evaluations,
+                             f0=f0)
     lo, hi = bounds[:, 0], bounds[:, 1]
     budget = config.polish_evaluations
     state = _PolishState(n=0, x=x0.copy(), f=f0)
@@ -120,4 +150,63 @@ def _polish_lbfgsb(
                 options={"maxfun": budget // rows, "maxiter": budget, "ftol": 1e-15,
                          "gtol": 1e-12},
             )
+    return state.x, state.f, state.n
+
+
+def least_squares(
+    cost: LeastSquaresCost,
+    x0: np.ndarray,
+    bounds: np.ndarray,
+    *,
+    max_evaluations: int,
+    f0: float = np.inf,
+    tolerance: float = 1e-8,
+) -> tuple[np.ndarray, float, int]:
+    """Bounded trust-region least squares (scipy's `trf`) on the cost's residuals.
+
+    Gauss-Newton steps use the cost's own Jacobian, so one iteration costs one residual row
+    plus `cost.jacobian_rows`, whatever the dimension.
+
+    Args:
+        cost: The cost, with residuals and Jacobian.
+        x0: (d,) start, clipped to the bounds.
+        bounds: (d, 2) box.
+        max_evaluations: Cap on evaluations (rows), Jacobians included.
+        f0: Cost at x0 if known (the result is x0 unless something better is found).
+        tolerance: scipy's ftol, xtol and gtol.
+
+    Returns:
+        (best x, its cost Σ r², evaluations used).
+    """
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    x0 = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    state = _PolishState(n=0, x=x0.copy(), f=f0)
+
+    def spend(rows: int) -> None:
+        if state.n + rows > max_evaluations:
+            raise _PolishBudgetError
+        state.n += rows
+
+    def fun(z: np.ndarray) -> np.ndarray:
+        spend(1)
+        z = np.clip(z, lo, hi)
+        r = np.asarray(cost.residuals(z), dtype=float)
+        if not np.all(np.isfinite(r)):
+            raise _PolishBudgetError  # no least-squares step can leave an infeasible point
+        f = float(r @ r)
+        if f < state.f:
+            state.x, state.f = z.copy(), f
+        return r
+
+    def jac(z: np.ndarray) -> np.ndarray:
+        spend(cost.jacobian_rows)
+        return np.asarray(cost.jacobian(np.clip(z, lo, hi)), dtype=float)
+
+    if np.any(lo < hi):
+        with contextlib.suppress(_PolishBudgetError):
+            # trf needs a strictly interior start: nudge genes sitting on a bound inwards.
+            inner = np.clip(x0, lo + 1e-10 * (hi - lo), hi - 1e-10 * (hi - lo))
+            optimize.least_squares(fun, inner, jac=jac, bounds=(lo, hi), method="trf",
+                                   x_scale="jac", ftol=tolerance, xtol=tolerance,
+                                   gtol=tolerance, max_nfev=max_evaluations)
     return state.x, state.f, state.n
