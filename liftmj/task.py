@@ -270,7 +270,8 @@ class Task:
         set_("samples", int(samples))
         set_("basis", _choice("basis", self.basis, BASES))
         size, most = self.basis_size, _MAX_BASIS_SIZE[self.basis]
-        if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not 1 <= size <= most:
+        whole = isinstance(size, (int, np.integer)) and not isinstance(size, bool)
+        if not whole or not 1 <= size <= most:
             raise _fail("basis_size", size,
                         f"a whole number of parameters per joint in [1, {most}] ({self.basis})")
         set_("basis_size", int(size))

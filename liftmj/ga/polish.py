@@ -43,13 +43,13 @@ class LeastSquaresCost(Protocol):
 
     jacobian_rows: int
 
-    def __call__(self, x: np.ndarray) -> Any: ...
+    def __call__(self, x: np.ndarray, /) -> Any: ...
 
-    def residuals(self, x: np.ndarray) -> np.ndarray:
+    def residuals(self, x: np.ndarray, /) -> np.ndarray:
         """(m,) residuals at one point x (d,)."""
         ...
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
+    def jacobian(self, x: np.ndarray, /) -> np.ndarray:
         """(m, d) Jacobian of the residuals at one point x (d,)."""
         ...
 
