@@ -172,18 +172,16 @@ def solve(
         if previous is None:
             out = ga.minimize(problem, problem.bounds, config=config, rng=rng,
                               progress=progress, initial=problem.planner.initial_genes()[None])
-            genes, history, stop_reason = out.x, out.history, out.stop_reason
+            genes, j, history, stop_reason = out.x, out.f, out.history, out.stop_reason
         else:
             assert genes is not None
             fitted = problem.planner.fit(
                 previous.planner.sample(genes, time_s=problem.planner.time_s).angle)
-            genes, _, _ = ga.least_squares(problem, fitted, problem.bounds,
-                                           max_evaluations=LEVEL_EVALUATIONS,
-                                           f0=float(problem.cost(fitted)))
+            genes, j, _ = ga.least_squares(problem, fitted, problem.bounds,
+                                           max_evaluations=LEVEL_EVALUATIONS)
         evaluations += problem.evaluations
         dynamics_samples += problem.dynamics_samples
-        done.append(Level(basis_size=size, J=float(problem.cost(genes)),
-                          evaluations=problem.evaluations,
+        done.append(Level(basis_size=size, J=j, evaluations=problem.evaluations,
                           wall_s=time.perf_counter() - clock))
         previous = problem
     wall = time.perf_counter() - start

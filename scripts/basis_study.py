@@ -1,13 +1,20 @@
 """Trajectory-basis study: J against free parameters per joint, with solve times.
 
 For the sample task's two objectives (`moment`: ∫ Σ M² dt with joint-range penalties only;
-`mur`: the paper's ∫ Σ (M/S)² dt with all penalties), each basis size n and end
-accelerations fixed (the paper) or free, this runs liftmj's solver (`liftmj.solve`, the GA
-with `GAConfig.default()`) and then, as a reference for what the basis itself allows, a
-bounded Gauss-Newton refinement of the GA's best (`refine`: scipy's trust-region
-least squares on the residuals whose squares sum to J, Jacobian by batched central
-differences). The GA's J against the refined J separates the optimiser's shortfall from
-the basis's restriction.
+`mur`: the paper's ∫ Σ (M/S)² dt with all penalties), each basis family (`poly`: 2, 4, 6, 8
+genes per joint; `bspline`: 4, 8, 16, 32) and end accelerations fixed (the paper) or free,
+this runs `liftmj.solve` over a few seeds in two ways:
+
+- *direct* (poly only): the GA (`GAConfig.default()`, with its L-BFGS-B polish) on the
+  task's basis itself, `solve(task, sizes=(n,))` — what the paper's method does with more
+  genes;
+- *coarse to fine*: `solve(task)`, the default, which for more than 4 genes per joint runs
+  the GA on a coarser basis of the same family and polishes each finer level by least
+  squares with the cost's Jacobian (`liftmj.solve.levels`).
+
+J is evaluated on the report grid (200 samples per second) for every row, so bases with
+more samples are not favoured; a bspline task samples its cost at 4 instants per gene and
+joint (at least the default 60 intervals).
 
     python scripts/basis_study.py                  # table
     python scripts/basis_study.py --json out.json  # and the rows as JSON
@@ -16,21 +23,16 @@ the basis's restriction.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import statistics
-import time
 from typing import Any
 
-import numpy as np
-from scipy import optimize
-
-from liftmj import ga
-from liftmj.cost import CONSTRAINTS, Problem
-from liftmj.solve import solve
+from liftmj.solve import Result, solve
 from liftmj.task import Penalties, Task
 
-SIZES = (2, 4, 6, 8)
+SIZES = {"poly": (2, 4, 6, 8), "bspline": (4, 8, 16, 32)}
+#: Cost samples per gene and joint of a bspline task (its knot spans need two at least).
+SAMPLES_PER_GENE = 4
 
 
 def moment_task() -> Task:
@@ -44,112 +46,78 @@ def objective_task(objective: str) -> Task:
     return moment_task() if objective == "moment" else Task.sample()
 
 
-def residuals(problem: Problem, genes: np.ndarray) -> np.ndarray:
-    """(n, m) residuals r with Σ r² = J for a population (n, n_genes) of gene vectors.
-
-    Uses the Problem's internals (the same kinetics, strength, violations and trapezoid
-    weights as `Problem.cost`), so the sum of squares is J to rounding.
-    """
-    kin = problem.planner.sample(genes)
-    k = problem._kinetics(kin)
-    strength = problem.strength(kin.angle, kin.velocity, k.moment)
-    mur = np.abs(k.moment) / strength
-    root_w = np.sqrt(problem._weights)[:, None]
-    effort = k.moment if problem.task.objective == "moment" else mur
-    parts = [(root_w * effort).reshape(len(genes), -1)]
-    weights = dataclasses.asdict(problem.task.penalties)
-    viol = problem._violations(kin, k, mur)
-    for name in CONSTRAINTS:
-        if weights[name] > 0:
-            parts.append((np.sqrt(weights[name]) * root_w * viol[name] ** 1.5).reshape(
-                len(genes), -1))
-    return np.concatenate(parts, axis=1)
+def basis_task(objective: str, basis: str, size: int, free: bool) -> Task:
+    """The study's task of one basis."""
+    task = objective_task(objective)
+    samples = task.samples if basis == "poly" else max(task.samples, SAMPLES_PER_GENE * size)
+    return task.replace(basis=basis, basis_size=size, free_end_acceleration=free,
+                        samples=samples)
 
 
-def refine(problem: Problem, genes: np.ndarray, *, step: float = 1e-6,
-           max_evaluations: int = 300) -> tuple[np.ndarray, float]:
-    """Bounded least-squares refinement of genes; returns (genes, J)."""
-    lo, hi = problem.bounds.T
-    x0 = np.clip(np.asarray(genes, dtype=float), lo, hi)
-    eye = np.eye(len(x0)) * step
-
-    def jacobian(x: np.ndarray) -> np.ndarray:
-        r = residuals(problem, np.vstack([x + eye, x - eye]))
-        return ((r[: len(x)] - r[len(x):]) / (2.0 * step)).T
-
-    out = optimize.least_squares(
-        lambda x: residuals(problem, x[None])[0], x0, jac=jacobian, bounds=(lo, hi),
-        method="trf", x_scale="jac", ftol=1e-10, xtol=1e-10, gtol=1e-10,
-        max_nfev=max_evaluations)
-    j_new = float(problem.cost(out.x))
-    j_old = float(problem.cost(x0))
-    return (out.x, j_new) if j_new < j_old else (x0, j_old)
+def summarise(results: list[Result]) -> dict[str, float]:
+    """Median and best report-grid J and median wall time of a set of seeds."""
+    js = [r.report.J for r in results]
+    return {"J_median": statistics.median(js), "J_best": min(js),
+            "wall_s": statistics.median(r.wall_s for r in results)}
 
 
-def run_case(task: Task, seeds: int, config: ga.GAConfig) -> dict[str, Any]:
-    """GA solves over seeds, then the refinement of the best; one table row."""
-    results = [solve(task, seed=s, ga_config=config) for s in range(seeds)]
-    best = min(results, key=lambda r: r.J)
-    problem = Problem(task)
-    start = time.perf_counter()
-    genes, j_ref = refine(problem, best.genes)
-    refine_s = time.perf_counter() - start
-    return {
-        "objective": task.objective,
-        "basis_size": task.basis_size,
+def run_case(task: Task, seeds: int) -> dict[str, Any]:
+    """Solves over seeds, direct (poly) and coarse to fine; one table row."""
+    row: dict[str, Any] = {
+        "objective": task.objective, "basis": task.basis, "basis_size": task.basis_size,
         "end_acceleration": "free" if task.free_end_acceleration else "fixed",
-        "genes": problem.n_genes,
-        "J_ga_median": statistics.median(r.J for r in results),
-        "J_ga_best": best.J,
-        "wall_ga_s": statistics.median(r.wall_s for r in results),
-        "evaluations_ga": best.evaluations,
-        "J_refined": j_ref,
-        "wall_refine_s": refine_s,
-        "genes_refined": genes.tolist(),
+        "genes": 5 * task.basis_size, "samples": task.samples,
     }
+    fine = [solve(task, seed=s) for s in range(seeds)]
+    row["coarse_to_fine"] = summarise(fine) | {"levels": [lv.basis_size for lv in
+                                                          fine[0].levels]}
+    if task.basis == "poly":
+        direct = fine if len(fine[0].levels) == 1 else [
+            solve(task, seed=s, sizes=(task.basis_size,)) for s in range(seeds)]
+        row["direct"] = summarise(direct)
+    return row
 
 
-def study(objectives: tuple[str, ...], sizes: tuple[int, ...], seeds: int) -> list[dict]:
+def study(objectives: tuple[str, ...], seeds: int) -> list[dict[str, Any]]:
     """All rows of the study."""
-    config = ga.GAConfig.default()
-    rows = []
+    rows: list[dict[str, Any]] = []
     for objective in objectives:
-        for free in (False, True):
-            for n in sizes:
-                task = objective_task(objective).replace(basis_size=n,
-                                                         free_end_acceleration=free)
-                rows.append(run_case(task, seeds, config))
-                print_row(rows[-1], rows)
+        for basis, sizes in SIZES.items():
+            for free in (False, True):
+                for n in sizes:
+                    rows.append(run_case(basis_task(objective, basis, n, free), seeds))
+                    print_row(rows[-1], rows)
     return rows
 
 
 def print_row(row: dict[str, Any], rows: list[dict[str, Any]]) -> None:
-    """One table line; J relative to the paper's basis (n = 2, fixed) of that objective."""
+    """One table line; J relative to the paper's basis (poly, n = 2, fixed) of that objective."""
     if len(rows) == 1 or rows[-2]["objective"] != row["objective"]:
-        print(f"\nobjective {row['objective']}:  J (GA median / best of seeds), J refined; "
-              "ratios to the paper's poly7 refined J")
-        print(f"{'n':>3} {'end acc':>7} {'genes':>5} {'J GA med':>11} {'J GA best':>11} "
-              f"{'GA s':>6} {'J refined':>11} {'ref s':>6} {'GA/p7':>6} {'ref/p7':>6}")
-    paper = next(r for r in rows if r["objective"] == row["objective"]
+        print(f"\nobjective {row['objective']}: J on the report grid (median over seeds); "
+              "ratios to the paper's poly7")
+        print(f"{'basis':>8} {'n':>3} {'end acc':>7} {'k':>4} {'J direct':>11} {'s':>6} "
+              f"{'J c2f':>11} {'s':>6} {'dir/p7':>7} {'c2f/p7':>7}")
+    paper = next(r for r in rows if r["objective"] == row["objective"] and r["basis"] == "poly"
                  and r["basis_size"] == 2 and r["end_acceleration"] == "fixed")
-    p7 = paper["J_refined"]
-    print(f"{row['basis_size']:>3} {row['end_acceleration']:>7} {row['genes']:>5} "
-          f"{row['J_ga_median']:>11.5g} {row['J_ga_best']:>11.5g} {row['wall_ga_s']:>6.2f} "
-          f"{row['J_refined']:>11.5g} {row['wall_refine_s']:>6.2f} "
-          f"{row['J_ga_best'] / p7:>6.3f} {row['J_refined'] / p7:>6.3f}", flush=True)
+    p7 = paper["coarse_to_fine"]["J_median"]
+    fine = row["coarse_to_fine"]
+    direct = row.get("direct")
+    d_j = f"{direct['J_median']:>11.5g} {direct['wall_s']:>6.2f}" if direct else f"{'':>18}"
+    d_r = f"{direct['J_median'] / p7:>7.3f}" if direct else f"{'':>7}"
+    print(f"{row['basis']:>8} {row['basis_size']:>3} {row['end_acceleration']:>7} "
+          f"{row['samples']:>4} {d_j} {fine['J_median']:>11.5g} {fine['wall_s']:>6.2f} "
+          f"{d_r} {fine['J_median'] / p7:>7.3f}", flush=True)
 
 
 def main(argv: list[str] | None = None) -> None:
     """Command line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--objective", choices=("moment", "mur", "both"), default="both")
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
-    parser.add_argument("--seeds", type=int, default=3, help="GA seeds per case (default 3)")
+    parser.add_argument("--seeds", type=int, default=3, help="seeds per case (default 3)")
     parser.add_argument("--json", metavar="PATH", help="also write the rows as JSON")
     args = parser.parse_args(argv)
     objectives = ("moment", "mur") if args.objective == "both" else (args.objective,)
-    print(f"GA: {ga.GAConfig.default()}")
-    rows = study(objectives, tuple(args.sizes), args.seeds)
+    rows = study(objectives, args.seeds)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(rows, f, indent=1)

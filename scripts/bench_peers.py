@@ -1,18 +1,22 @@
 """Peer benchmark: liftmj's bases against OpenSim Moco on the pure-moment sample problem.
 
 The problem: the sample task (1.5 s, its start and end angles, zero end speeds), objective
-∫ Σ M² dt, joint ranges as the only constraints. liftmj solves it with its GA
-(`liftmj.solve`, `GAConfig.default()`) in each basis, and, as a prototype of a local
-polish, the GA's best refined by bounded least squares (`basis_study.refine`). Moco solves
-it by direct collocation (CasADi + IPOPT, Hermite-Simpson) on the equivalent OpenSim model
-(`liftmj.opensim_model.build`: same masses, centres of mass, inertias; pin joints;
-CoordinateActuators of optimal force 1, so each control is a joint moment in N·m), with
-MocoControlGoal (∫ Σ u² dt), the same duration, end angles, zero end speeds and joint
-ranges as coordinate bounds; Moco does not fix end accelerations.
+∫ Σ M² dt, joint ranges as the only constraints. liftmj solves it with `liftmj.solve`
+(`GAConfig.default()`; bases of more than 4 genes per joint coarse to fine: the GA on 4 or
+fewer per joint, then least squares with the cost's Jacobian on each finer level) in each
+basis: `poly` of 2–8 genes per joint and `bspline` of 8–32, each with end accelerations fixed
+(the paper) and free. A bspline task samples its cost at 4 instants per gene and joint
+(at least the default 60 intervals). Moco solves it by direct collocation (CasADi + IPOPT,
+Hermite-Simpson) on the equivalent OpenSim model (`liftmj.opensim_model.build`: same
+masses, centres of mass, inertias; pin joints; CoordinateActuators of optimal force 1, so
+each control is a joint moment in N·m), with MocoControlGoal (∫ Σ u² dt), the same duration,
+end angles, zero end speeds and joint ranges as coordinate bounds; Moco does not fix end
+accelerations.
 
-Every J in the table is computed by liftmj's own cost on liftmj's grid: Moco's angles and
-speeds (and the accelerations its controls produce, by MuJoCo forward dynamics) are
-interpolated onto the grid by cubic Hermite splines and evaluated with
+Every J in the table is computed by liftmj's own cost on the same fine grid (the report
+grid, 200 samples per second), so that no solver is judged on its own samples: Moco's
+angles and speeds (and the accelerations its controls produce, by MuJoCo forward dynamics)
+are interpolated onto it by cubic Hermite splines and evaluated with
 `Problem.evaluate_kinematics`. Moco's own objective is printed as well.
 
     python scripts/bench_peers.py [--mesh-intervals 50] [--json out.json]
@@ -29,46 +33,56 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from basis_study import SIZES, moment_task, refine
+from basis_study import moment_task
 from scipy.interpolate import CubicHermiteSpline
 
 from liftmj import model as lmodel
 from liftmj import opensim_model
-from liftmj.cost import Evaluation, Problem
+from liftmj.cost import Evaluation
 from liftmj.solve import report_problem, solve
 from liftmj.task import JOINTS, Task
 from liftmj.trajectory import Samples
 
+#: Genes per joint of each family in the benchmark.
+POLY_SIZES = (2, 4, 6, 8)
+BSPLINE_SIZES = (8, 16, 24, 32)
+#: Cost samples per gene and joint of a bspline task (its knot spans need two at least).
+SAMPLES_PER_GENE = 4
+
 
 def basis_name(task: Task) -> str:
-    """A short name of a task's basis (`poly7` for the paper's)."""
-    if task.basis_size == 2 and not task.free_end_acceleration:
+    """A short name of a task's basis (`poly7 (paper)` for the paper's)."""
+    if task.basis == "poly" and task.basis_size == 2 and not task.free_end_acceleration:
         return "poly7 (paper)"
     acc = "free" if task.free_end_acceleration else "fixed"
-    return f"poly n={task.basis_size} acc {acc}"
+    return f"{task.basis} n={task.basis_size} acc {acc}"
 
 
-def entry(solver: str, basis: str, wall_s: float, j: float, report: Evaluation,
+def entry(solver: str, basis: str, wall_s: float, report: Evaluation,
           **extra: Any) -> dict[str, Any]:
-    """One solver's row: wall time, J and peak |moment| per joint (report grid)."""
+    """One solver's row: wall time, J and peak |moment| per joint, both on the report grid."""
     peak = np.max(np.abs(report.moment), axis=0)
-    return {"solver": solver, "basis": basis, "wall_s": wall_s, "J": j,
+    return {"solver": solver, "basis": basis, "wall_s": wall_s, "J": report.J,
             "peak_moment_Nm": dict(zip(JOINTS, peak.round(3).tolist(), strict=True)), **extra}
 
 
-def liftmj_entries(task: Task, seed: int, polish: bool) -> list[dict[str, Any]]:
-    """The GA's solve of one basis and (optionally) its least-squares refinement."""
+def tasks(base: Task) -> list[Task]:
+    """The liftmj bases of the benchmark, as tasks."""
+    out = []
+    for free in (False, True):
+        out += [base.replace(basis_size=n, free_end_acceleration=free) for n in POLY_SIZES]
+        out += [base.replace(basis="bspline", basis_size=n, free_end_acceleration=free,
+                             samples=max(base.samples, SAMPLES_PER_GENE * n))
+                for n in BSPLINE_SIZES]
+    return out
+
+
+def liftmj_entry(task: Task, seed: int) -> dict[str, Any]:
+    """liftmj's solve of one basis, J on the report grid."""
     result = solve(task, seed=seed)
-    name = basis_name(task)
-    rows = [entry("liftmj", name, result.wall_s, result.J, result.report,
-                  evaluations=result.evaluations)]
-    if polish:
-        problem = Problem(task)
-        start = time.perf_counter()
-        genes, j = refine(problem, result.genes)
-        wall = result.wall_s + time.perf_counter() - start
-        rows.append(entry("liftmj+refine", name, wall, j, report_problem(task).evaluate(genes)))
-    return rows
+    return entry("liftmj", basis_name(task), result.wall_s, result.report,
+                 evaluations=result.evaluations, samples=task.samples,
+                 levels=[level.basis_size for level in result.levels])
 
 
 def solve_moco(task: Task, mesh_intervals: int, tolerance: float) -> tuple[Any, float]:
@@ -132,60 +146,69 @@ def moco_kinematics(task: Task, solution: Any, time_s: np.ndarray) -> Samples:
 
 
 def moco_entry(task: Task, mesh_intervals: int, tolerance: float) -> dict[str, Any]:
-    """Moco's row, its J evaluated by liftmj's cost."""
+    """Moco's row, its J evaluated by liftmj's cost on the report grid."""
     solution, wall = solve_moco(task, mesh_intervals, tolerance)
-    problem, report = Problem(task), report_problem(task)
-    ev = problem.evaluate_kinematics(moco_kinematics(task, solution, problem.planner.time_s))
+    report = report_problem(task)
     rep = report.evaluate_kinematics(moco_kinematics(task, solution, report.planner.time_s))
     return entry("moco", f"collocation, {mesh_intervals} mesh intervals (Hermite-Simpson)",
-                 wall, ev.J, rep, moco_objective=float(solution.getObjective()),
-                 iterations=int(solution.getNumIterations()), terms=ev.terms)
+                 wall, rep, moco_objective=float(solution.getObjective()),
+                 iterations=int(solution.getNumIterations()), terms=rep.terms)
+
+
+def goal(rows: list[dict[str, Any]]) -> str:
+    """The issue's goal, judged on these rows: a liftmj basis within 5 % of Moco's J at no
+    more than a fifth of its wall time."""
+    moco = next(r for r in rows if r["solver"] == "moco")
+    ours = [r for r in rows if r["solver"] == "liftmj"]
+    best = min(ours, key=lambda r: r["J"])
+    both = [r for r in ours if r["J"] <= 1.05 * moco["J"] and 5.0 * r["wall_s"] <= moco["wall_s"]]
+    lines = [f"best liftmj J: {best['basis']}: {100 * (best['J'] / moco['J'] - 1):+.1f}% "
+             f"at {moco['wall_s'] / best['wall_s']:.1f}x less wall time than Moco"]
+    if both:
+        fastest = min(both, key=lambda r: r["wall_s"])
+        lines.append(f"goal (J within 5% of Moco's at <= 1/5 its wall time): met by "
+                     f"{len(both)} bases, e.g. {fastest['basis']}: "
+                     f"{100 * (fastest['J'] / moco['J'] - 1):+.1f}%, "
+                     f"{moco['wall_s'] / fastest['wall_s']:.1f}x faster")
+    else:
+        lines.append("goal (J within 5% of Moco's at <= 1/5 its wall time): not met")
+    return "\n".join(lines)
 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
     """Side-by-side table; J also relative to Moco's."""
     moco = next((r["J"] for r in rows if r["solver"] == "moco"), None)
     head = "".join(f"{j[:5]:>7}" for j in JOINTS)
-    print(f"\n{'solver':<14}{'basis':<28}{'wall s':>8}{'J':>11}{'J/Moco':>8}  peak |M| N·m:"
+    print(f"\n{'solver':<8}{'basis':<26}{'wall s':>8}{'J':>11}{'J/Moco':>8}  peak |M| N·m:"
           f"{head}")
     for r in rows:
         ratio = f"{r['J'] / moco:8.3f}" if moco else f"{'':>8}"
         peaks = "".join(f"{r['peak_moment_Nm'][j]:7.1f}" for j in JOINTS)
-        print(f"{r['solver']:<14}{r['basis'][:27]:<28}{r['wall_s']:8.2f}{r['J']:11.5g}{ratio}"
+        print(f"{r['solver']:<8}{r['basis'][:25]:<26}{r['wall_s']:8.2f}{r['J']:11.5g}{ratio}"
               f"{'':>14}{peaks}")
-    extra = [r for r in rows if r["solver"] == "moco"]
-    if extra:
-        print(f"Moco's own objective {extra[0]['moco_objective']:.6g}, "
-              f"{extra[0]['iterations']} IPOPT iterations")
-        ga = [r for r in rows if r["solver"] == "liftmj"]
-        best = min(ga, key=lambda r: r["J"])
-        gap = best["J"] / extra[0]["J"] - 1.0
-        speed = extra[0]["wall_s"] / best["wall_s"]
-        met = gap <= 0.05 and speed >= 5.0
-        print(f"Goal (liftmj best basis within 5% of Moco's J at <= 1/5 its wall time): "
-              f"{best['basis']}: J gap {100 * gap:+.1f}%, Moco/liftmj wall {speed:.1f}x "
-              f"-> {'met' if met else 'not met'}")
+    if moco:
+        extra = next(r for r in rows if r["solver"] == "moco")
+        print(f"Moco's own objective {extra['moco_objective']:.6g}, "
+              f"{extra['iterations']} IPOPT iterations")
+        print(goal(rows))
 
 
 def main(argv: list[str] | None = None) -> None:
     """Command line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mesh-intervals", type=int, default=50)
     parser.add_argument("--tolerance", type=float, default=1e-4,
                         help="IPOPT convergence and constraint tolerance (Moco's default)")
-    parser.add_argument("--no-refine", action="store_true", help="skip the refined rows")
     parser.add_argument("--no-moco", action="store_true", help="liftmj rows only")
     parser.add_argument("--json", metavar="PATH", help="also write the rows as JSON")
     args = parser.parse_args(argv)
     base = moment_task()
     rows: list[dict[str, Any]] = []
-    for free in (False, True):
-        for n in args.sizes:
-            rows += liftmj_entries(base.replace(basis_size=n, free_end_acceleration=free),
-                                   args.seed, not args.no_refine)
-            print(f"  {rows[-1]['basis']}: done", flush=True)
+    for task in tasks(base):
+        rows.append(liftmj_entry(task, args.seed))
+        print(f"  {rows[-1]['basis']}: J {rows[-1]['J']:.6g}, {rows[-1]['wall_s']:.2f} s",
+              flush=True)
     if not args.no_moco:
         rows.append(moco_entry(base, args.mesh_intervals, args.tolerance))
     print_table(rows)

@@ -314,6 +314,18 @@ BAD_INPUTS: dict[str, tuple[tuple[str, ...], dict[str, str], str | None, tuple[s
     "render-missing-folder": (("render", "nodir"), {}, None, ("'nodir'",)),
     "render-fps-zero": (("render", "res", "--fps", "0"), {}, None, ("--fps", "'0'")),
     "no-command": ((), {}, None, ("a command is needed: lift, batch, verify, render",)),
+    "basis-unknown": ((*LIFT, "--basis", "spline"), {}, None,
+                      ("basis = 'spline'", "poly, bspline")),
+    "bspline-too-few-samples": ((*LIFT, "--basis", "bspline", "--basis-size", "30"), {}, None,
+                                ("samples = 60", "at least 66", "basis_size")),
+    "bspline-samples-flag-too-few": ((*LIFT, "--basis", "bspline", "--basis-size", "8",
+                                      "--samples", "21"), {}, None,
+                                     ("samples = 21", "at least 22")),
+    "bspline-size-too-big": ((*LIFT, "--basis", "bspline", "--basis-size", "101",
+                              "--samples", "1000"), {}, None,
+                             ("basis_size = 101", "[1, 100]", "bspline")),
+    "poly-size-too-big": ((*LIFT, "--basis-size", "13"), {}, None,
+                          ("basis_size = 13", "[1, 12]", "poly")),
 }
 # These run as real subprocesses (one of each kind of failure: argparse, validation, case
 # file, stdin, result folder); the rest go through `cli.main` in this process, the same code
@@ -340,6 +352,7 @@ EXTRA_RUNS: dict[str, tuple[tuple[str, ...], str | None]] = {
     "size-odd": (("lift", *BUDGET, "--no-plots", "--size", "321x181", "--fps", "5",
                   "--out", "odd"), None),
     "version": (("--version",), None),
+    "bspline": (("lift", *FAST, "--basis", "bspline", "--basis-size", "6", "--out", "bs"), None),
 }
 
 
@@ -417,6 +430,27 @@ def test_version(runs) -> None:
     _, proc = runs["version"]
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == f"liftmj {metadata.version('liftmj')}"
+
+
+def test_bspline_lift_is_solved_coarse_to_fine_and_saved_as_a_spline(runs) -> None:
+    cwd, proc = runs["bspline"]
+    assert proc.returncode == 0, proc.stderr
+    assert "verification: passed" in proc.stdout
+    out = cwd / "bs"
+    assert set(os.listdir(cwd)) == {"bs"}
+    assert set(os.listdir(out)) == RESULT_FILES
+    data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    expected = Task.sample().replace(basis="bspline", basis_size=6)
+    assert data["task"] == expected.to_dict()
+    assert data["verification"]["passed"] is True
+    # Levels 3 (the GA's, 15 genes) then 6; the last is the result.
+    assert [level["basis_size"] for level in data["optimizer"]["levels"]] == [3, 6]
+    assert data["optimizer"]["levels"][-1]["J"] == pytest.approx(data["J"], rel=1e-12)
+    npz = np.load(out / "trajectory.npz")
+    assert npz["genes"].shape == (5 * 6,)
+    assert npz["coefficients"].shape == (len(JOINTS), 0)
+    assert npz["spline_control"].shape == (len(JOINTS), 6 + 6)
+    assert npz["spline_knots"].shape == (6 + 6 + 4,)
 
 
 def test_console_script_version(tmp_path: Path) -> None:

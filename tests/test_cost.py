@@ -2,7 +2,10 @@
 
 Independent references: trapezoid integrals by ``numpy.trapezoid`` of quantities taken from
 `Problem.evaluate` (angles, moments, strength, centre of mass, joint points); the capsule
-distances are recomputed here from the joint points and the anthropometric radii.
+distances are recomputed here from the joint points and the anthropometric radii. The
+least-squares form (`residuals`, `jacobian`) is checked against the cost itself (Σ r² = J),
+against the trapezoid weights and per-term integrals, and the Jacobian against central
+differences of the residuals in each gene.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import pytest
 import scipy.optimize
 
 from liftmj import anthropometry
-from liftmj.cost import CONSTRAINTS, Problem, penetration_depth
+from liftmj.cost import CONSTRAINTS, JACOBIAN_ROWS, Problem, penetration_depth
 from liftmj.task import JOINTS, Penalties, Task
 
 #: Agreement of the batched and the single-vector cost (batching is per-sample exact).
@@ -34,6 +37,20 @@ THROUGH_LEGS_M = 0.01
 #: Largest penetration (m) accepted at the constrained optimum: the cubic penalty lets the box
 #: touch the thigh by millimetres, never by centimetres.
 CONSTRAINED_CONTACT_M = 0.005
+
+#: Σ r² of the least-squares residuals against the cost (same numbers, summed differently).
+RESIDUAL_RTOL = 1e-12
+#: A residual block against its re-computation from `evaluate` (other model variant, same
+#: moments to rounding).
+RESIDUAL_BLOCK_RTOL = 1e-9
+#: Central-difference step in each gene (rad) for checking `jacobian`, and the agreement
+#: required relative to the largest entry of the block compared. The residuals are smooth
+#: (v^1.5 is C1, |M|/S is smooth away from M = 0); the FD error observed is ~1e-8.
+JACOBIAN_FD_STEP = 1e-5
+JACOBIAN_RTOL = 1e-6
+#: Residual columns per instant: effort (5 joints), range (5), strength (5), balance (1),
+#: penetration (shank, thigh, trunk: 3).
+COLUMNS = {"effort": 5, "range": 5, "strength": 5, "balance": 1, "penetration": 3}
 
 _BARRIERS = (("shank", 0, 1), ("thigh", 1, 2), ("trunk", 2, 3))  # points: ankle..shoulder
 
@@ -278,3 +295,163 @@ def test_a_load_behind_the_shank_is_deep_inside_not_free() -> None:
     np.testing.assert_allclose(depth, [r - 0.2, r + 0.2, r - np.hypot(0.2, 0.6)], atol=1e-15)
     two_sided = penetration_depth(pts, a, b, r, front_only=False)
     np.testing.assert_allclose(two_sided[:2], [r - 0.2, r - 0.2], atol=1e-15)
+
+
+# -- least-squares form: residuals and Jacobian -------------------------------------------------
+
+
+def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
+    """w with Σ w f = numpy.trapezoid(f, t)."""
+    w = np.zeros_like(t)
+    dt = np.diff(t)
+    w[:-1] += dt / 2
+    w[1:] += dt / 2
+    np.testing.assert_allclose(w @ np.sin(t), np.trapezoid(np.sin(t), t), rtol=1e-14)
+    return w
+
+
+def _violating(task: Task, problem: Problem) -> np.ndarray:
+    """Genes that break every constraint: the straight-line lift (too strong, off balance,
+    load through the legs) with the knee bent past straight (out of range)."""
+    genes = problem.planner.initial_genes().copy()
+    knee = JOINTS.index("knee") * task.basis_size
+    genes[knee:knee + task.basis_size] = np.radians(200.0)
+    return genes
+
+
+@pytest.fixture(scope="module")
+def moment_problem(sample_task: Task) -> Problem:
+    return Problem(sample_task.replace(objective="moment"))
+
+
+@pytest.fixture(scope="module")
+def bspline_problem(sample_task: Task) -> Problem:
+    return Problem(sample_task.replace(basis="bspline", basis_size=6))
+
+
+@pytest.fixture(scope="module")
+def free_bspline_problem(sample_task: Task) -> Problem:
+    return Problem(sample_task.replace(basis="bspline", basis_size=4, objective="moment",
+                                       free_end_acceleration=True))
+
+
+@pytest.mark.parametrize("which", ["problem", "moment_problem", "bspline_problem"])
+def test_sum_of_squared_residuals_is_the_cost(which: str, request: pytest.FixtureRequest
+                                              ) -> None:
+    p: Problem = request.getfixturevalue(which)
+    rng = np.random.default_rng(11)
+    lo, hi = p.bounds.T
+    genes = np.vstack([_violating(p.task, p), rng.uniform(lo, hi, (4, p.n_genes))])
+    terms = p.evaluate(genes[0]).terms
+    assert all(terms[name] > 0.0 for name in ("effort", *CONSTRAINTS)), terms  # all active
+    batch = p.residuals(genes)
+    costs = p.cost(genes)
+    np.testing.assert_allclose(np.sum(batch**2, axis=1), costs, rtol=RESIDUAL_RTOL)
+    for g, c in zip(genes, costs, strict=True):
+        r = p.residuals(g)
+        assert r @ r == pytest.approx(c, rel=RESIDUAL_RTOL)
+    # The penalties weigh far above RESIDUAL_RTOL in J: the check covers them too.
+    assert sum(terms[name] for name in CONSTRAINTS) > 0.1 * sum(terms.values())
+
+
+@pytest.mark.parametrize("which", ["problem", "moment_problem"])
+def test_residuals_are_weighted_effort_and_penalty_roots_per_instant(
+        which: str, request: pytest.FixtureRequest) -> None:
+    p: Problem = request.getfixturevalue(which)
+    genes = _violating(p.task, p)
+    ev = p.evaluate(genes)
+    k1 = len(ev.time_s)
+    r = p.residuals(genes)
+    assert r.shape == (k1 * sum(COLUMNS.values()),)
+    r = r.reshape(k1, -1)  # instant-major
+    w = _trapezoid_weights(ev.time_s)
+    effort = ev.mur if p.task.objective == "mur" else ev.moment
+    start = COLUMNS["effort"]
+    np.testing.assert_allclose(r[:, :start], np.sqrt(w)[:, None] * effort,
+                               rtol=RESIDUAL_BLOCK_RTOL, atol=1e-300)
+    assert np.sum(r[:, :start] ** 2) == pytest.approx(ev.terms["effort"],
+                                                      rel=RESIDUAL_BLOCK_RTOL)
+    weights = dataclasses.asdict(p.task.penalties)
+    for name in CONSTRAINTS:
+        block = r[:, start:start + COLUMNS[name]]
+        start += COLUMNS[name]
+        assert np.all(block >= 0.0)
+        assert np.sum(block**2) == pytest.approx(ev.terms[name], rel=RESIDUAL_BLOCK_RTOL)
+        # Each is √(w_c w_t) v^1.5: its largest violation is the reported one.
+        viol = (block / np.sqrt(weights[name] * w)[:, None]) ** (2 / 3)
+        assert np.max(viol) == pytest.approx(ev.violations[name], rel=1e-6)
+    assert start == r.shape[1]
+
+
+def test_a_penalty_of_zero_weight_has_no_residual_columns(sample_task: Task) -> None:
+    task = sample_task.replace(
+        penalties=dataclasses.replace(sample_task.penalties, balance=0.0, range=0.0))
+    p = Problem(task)
+    genes = _violating(task, p)
+    r = p.residuals(genes)
+    per_instant = sum(COLUMNS.values()) - COLUMNS["balance"] - COLUMNS["range"]
+    assert r.shape == ((task.samples + 1) * per_instant,)
+    assert r @ r == pytest.approx(p.cost(genes), rel=RESIDUAL_RTOL)
+
+
+def test_residuals_batch_and_single_shapes_and_counts(bspline_problem: Problem) -> None:
+    p = bspline_problem
+    rng = np.random.default_rng(12)
+    lo, hi = p.bounds.T
+    genes = rng.uniform(lo, hi, (3, p.n_genes))
+    before = p.evaluations
+    batch = p.residuals(genes)
+    assert p.evaluations == before + 3
+    m = (p.task.samples + 1) * sum(COLUMNS.values())
+    assert batch.shape == (3, m)
+    one = p.residuals(genes[1])
+    assert one.shape == (m,)
+    assert p.evaluations == before + 4
+    np.testing.assert_allclose(batch[1], one, rtol=RESIDUAL_RTOL, atol=1e-300)
+
+
+@pytest.mark.parametrize("which", ["problem", "moment_problem", "bspline_problem",
+                                   "free_bspline_problem"])
+def test_jacobian_equals_central_differences_of_residuals(
+        which: str, request: pytest.FixtureRequest) -> None:
+    p: Problem = request.getfixturevalue(which)
+    rng = np.random.default_rng(13)
+    lo, hi = p.bounds.T
+    n = p.n_genes
+    h = JACOBIAN_FD_STEP
+    k1 = p.task.samples + 1
+    for genes in (_violating(p.task, p), rng.uniform(lo, hi, n)):
+        jac = p.jacobian(genes)
+        m = p.residuals(genes).shape[0]
+        assert jac.shape == (m, n)
+        probes = np.concatenate([genes + h * np.eye(n), genes - h * np.eye(n)])
+        r = p.residuals(probes)
+        fd = (r[:n] - r[n:]).T / (2 * h)  # (m, n)
+        scale = np.max(np.abs(jac))
+        assert scale > 0.0
+        np.testing.assert_allclose(jac, fd, rtol=0, atol=JACOBIAN_RTOL * scale)
+        # The effort block on its own scale (the penalties dominate the largest entries).
+        effort_j = jac.reshape(k1, -1, n)[:, :COLUMNS["effort"]]
+        effort_fd = fd.reshape(k1, -1, n)[:, :COLUMNS["effort"]]
+        np.testing.assert_allclose(effort_j, effort_fd, rtol=0,
+                                   atol=JACOBIAN_RTOL * np.max(np.abs(effort_j)))
+        # Every gene moves the residuals; the end instants, whose state is fixed, do not
+        # (unless the end accelerations are free).
+        assert np.all(np.max(np.abs(jac), axis=0) > 0.0)
+        ends = np.abs(jac.reshape(k1, -1, n)[[0, -1]])
+        if p.task.free_end_acceleration:
+            assert np.max(ends) > 1e-3 * scale
+        else:
+            np.testing.assert_allclose(ends, 0.0, rtol=0, atol=1e-12 * scale)
+
+
+def test_jacobian_costs_jacobian_rows_evaluations(bspline_problem: Problem) -> None:
+    p = bspline_problem
+    # ± a step in each of angle, velocity and acceleration of each joint.
+    assert JACOBIAN_ROWS == Problem.jacobian_rows == p.jacobian_rows == 2 * 3 * len(JOINTS)
+    genes = p.planner.initial_genes()
+    before = p.evaluations
+    p.jacobian(genes)
+    assert p.evaluations == before + JACOBIAN_ROWS
+    p.jacobian(genes)
+    assert p.evaluations == before + 2 * JACOBIAN_ROWS

@@ -1,4 +1,9 @@
-"""Tests of the genetic-algorithm minimiser ``liftmj.ga``."""
+"""Tests of the genetic-algorithm minimiser ``liftmj.ga``.
+
+Independent references: test functions with known minima (sphere, Rastrigin, and for the
+least-squares polish the extended Rosenbrock function of Moré, Garbow & Hillstrom (1981) in
+its residual form, whose minimum inside a box is worked out by hand).
+"""
 
 from __future__ import annotations
 
@@ -9,13 +14,25 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from liftmj.ga import GAConfig, GAResult, Generation, decode, encode, minimize
+from liftmj.ga import (
+    GAConfig,
+    GAResult,
+    Generation,
+    LeastSquaresCost,
+    decode,
+    encode,
+    least_squares,
+    minimize,
+)
 
 # Named tolerances -----------------------------------------------------------------------------
 SPHERE_F_TOL = 1e-5  # 10-D sphere, 300 generations: best cost must be below this
 SPHERE_X_TOL = 5e-3  # ... and every coordinate within this of the optimum 0
 RASTRIGIN_MARGIN = 2.0  # 5-D Rastrigin: within two unit-basins of the global minimum 0
 POLISH_F_TOL = 1e-10  # sphere after a Powell polish of the GA's best
+LSQ_X_TOL = 1e-6  # Rosenbrock after the least-squares polish: every coordinate this close
+LSQ_F_TOL = 1e-10  # ... and J within this of the (hand-computed) box minimum
+ROSENBROCK_JACOBIAN_ROWS = 7  # what one Jacobian "costs" in the test problem (any number)
 
 SPHERE_BOUNDS_10 = np.tile([-5.12, 5.12], (10, 1))
 
@@ -378,3 +395,200 @@ def test_config_is_frozen_and_replace_validates():
     real = cfg.replace(encoding="real")
     assert (real.crossover_operator, real.mutation_operator) == ("blx", "polynomial")
     assert (cfg.crossover_operator, cfg.mutation_operator) == ("uniform", "bitflip")
+
+
+# Least-squares polish -------------------------------------------------------------------------
+
+
+class Rosenbrock:
+    """Extended Rosenbrock in least-squares form, d even: for each pair (x_a, x_b) the
+    residuals 10 (x_b - x_a²) and 1 - x_a, so J = Σ 100 (x_b - x_a²)² + (1 - x_a)².
+
+    Counts every evaluation in rows: one per cost row or residual vector,
+    `jacobian_rows` per Jacobian. `jacobian_sign = -1` gives a wrong (uphill) Jacobian.
+    """
+
+    def __init__(self, d: int, jacobian_sign: float = 1.0):
+        assert d % 2 == 0
+        self.d = d
+        self.jacobian_rows = ROSENBROCK_JACOBIAN_ROWS
+        self.jacobian_sign = jacobian_sign
+        self.rows = 0
+        self.jacobians = 0
+
+    def _r(self, x: np.ndarray) -> np.ndarray:
+        a, b = x[..., 0::2], x[..., 1::2]
+        return np.concatenate([10.0 * (b - a**2), 1.0 - a], axis=-1)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        self.rows += len(x)
+        return np.sum(self._r(x) ** 2, axis=-1)
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        assert x.shape == (self.d,)
+        self.rows += 1
+        return self._r(x)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        assert x.shape == (self.d,)
+        self.rows += self.jacobian_rows
+        self.jacobians += 1
+        half = self.d // 2
+        jac = np.zeros((self.d, self.d))
+        for i in range(half):
+            jac[i, 2 * i] = -20.0 * x[2 * i]
+            jac[i, 2 * i + 1] = 10.0
+            jac[half + i, 2 * i] = -1.0
+        return self.jacobian_sign * jac
+
+
+def rosenbrock_box(pairs: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """A box for `pairs` Rosenbrock pairs, cycling through three kinds, with its minimum.
+
+    - x_a in [-2, 0.5]: J >= (1 - x_a)² >= 0.25, equal at x_a = 0.5, x_b = x_a² = 0.25;
+    - x_a in [1.5, 3], x_b in [0, 3]: likewise x_a = 1.5, x_b = 2.25, J = 0.25;
+    - (x_a, x_b) in [-2, 2]²: the box holds the minimum (1, 1), J = 0.
+    """
+    kinds = [([-2.0, 0.5], [-2.0, 2.0], (0.5, 0.25), 0.25),
+             ([1.5, 3.0], [0.0, 3.0], (1.5, 2.25), 0.25),
+             ([-2.0, 2.0], [-2.0, 2.0], (1.0, 1.0), 0.0)]
+    rows, x, f = [], [], 0.0
+    for i in range(pairs):
+        ba, bb, xi, fi = kinds[i % 3]
+        rows += [ba, bb]
+        x += list(xi)
+        f += fi
+    return np.array(rows), np.array(x), f
+
+
+def rosenbrock_start(bounds: np.ndarray) -> np.ndarray:
+    """The classic start (-1.2, 1) per pair, clipped into the box."""
+    return np.clip(np.tile([-1.2, 1.0], len(bounds) // 2), bounds[:, 0], bounds[:, 1])
+
+
+def test_rosenbrock_test_problem_is_consistent():
+    """The test problem itself: Σ r² is the cost, the Jacobian its central differences."""
+    cost = Rosenbrock(6)
+    assert isinstance(cost, LeastSquaresCost)
+    x = np.random.default_rng(0).uniform(-2, 2, 6)
+    assert cost(x[None])[0] == pytest.approx(float(cost.residuals(x) @ cost.residuals(x)))
+    h = 1e-6
+    fd = np.column_stack([(cost.residuals(x + h * e) - cost.residuals(x - h * e)) / (2 * h)
+                          for e in np.eye(6)])
+    np.testing.assert_allclose(cost.jacobian(x), fd, atol=1e-6)
+    _, x_star, f_star = rosenbrock_box(3)
+    assert cost(x_star[None])[0] == pytest.approx(f_star, abs=1e-15)
+
+
+@pytest.mark.parametrize("pairs", [1, 3, 5])
+@pytest.mark.parametrize("inside", [True, False])
+def test_least_squares_reaches_the_box_minimum(pairs: int, inside: bool):
+    if inside:
+        bounds = np.tile([-2.0, 2.0], (2 * pairs, 1))
+        x_star, f_star = np.ones(2 * pairs), 0.0
+    else:
+        bounds, x_star, f_star = rosenbrock_box(pairs)
+        assert f_star > 0.0  # some bound binds
+    cost = Rosenbrock(2 * pairs)
+    x0 = rosenbrock_start(bounds)
+    f0 = float(np.sum(cost._r(x0) ** 2))
+    budget = 3000
+    x, f, used = least_squares(cost, x0, bounds, max_evaluations=budget, f0=f0)
+    assert used == cost.rows <= budget
+    np.testing.assert_allclose(x, x_star, rtol=0, atol=LSQ_X_TOL)
+    assert f == pytest.approx(f_star, abs=LSQ_F_TOL)
+    assert f == pytest.approx(float(np.sum(cost._r(x) ** 2)), rel=1e-12, abs=1e-300)
+    assert np.all((bounds[:, 0] <= x) & (x <= bounds[:, 1]))
+    assert cost.jacobians >= 2
+
+
+@pytest.mark.parametrize("budget", [1, ROSENBROCK_JACOBIAN_ROWS, ROSENBROCK_JACOBIAN_ROWS + 1,
+                                    30, 100])
+def test_least_squares_never_exceeds_its_budget(budget: int):
+    bounds, _, _ = rosenbrock_box(3)
+    cost = Rosenbrock(6)
+    x0 = rosenbrock_start(bounds)
+    x, f, used = least_squares(cost, x0, bounds, max_evaluations=budget)
+    assert used == cost.rows <= budget
+    # Stopped by the budget, it spent all it could: the next call would not have fitted.
+    assert budget - used < 1 + ROSENBROCK_JACOBIAN_ROWS
+    if budget < 1 + ROSENBROCK_JACOBIAN_ROWS:  # room for the first residuals only
+        assert (used, cost.jacobians) == (1, 0)
+    else:
+        assert cost.jacobians >= 1
+    # The returned cost is that of the returned point (the best one evaluated; trf starts
+    # from x0 nudged 1e-10 of the range off the bound x0[4] sits on).
+    assert f == pytest.approx(float(np.sum(cost._r(x) ** 2)), rel=1e-12)
+    assert f <= float(np.sum(cost._r(x0) ** 2)) * (1 + 1e-8)
+
+
+def test_least_squares_returns_the_start_unless_it_finds_better():
+    bounds, _, _ = rosenbrock_box(3)
+    x0 = rosenbrock_start(bounds)
+    f0 = float(np.sum(Rosenbrock(6)._r(x0) ** 2))
+    uphill = Rosenbrock(6, jacobian_sign=-1.0)  # every Gauss-Newton step goes uphill
+    x, f, used = least_squares(uphill, x0, bounds, max_evaluations=500, f0=f0)
+    assert used > 0
+    np.testing.assert_array_equal(x, x0)
+    assert f == f0
+    # Claiming a lower f0 than any point reachable keeps x0 as well.
+    x, f, _ = least_squares(Rosenbrock(6), x0, bounds, max_evaluations=500, f0=-1.0)
+    np.testing.assert_array_equal(x, x0)
+    assert f == -1.0
+
+
+def test_least_squares_polish_in_the_ga():
+    bounds, x_star, f_star = rosenbrock_box(3)
+    base = ga_only(generations=30)
+    plain = minimize(Rosenbrock(6), bounds, config=base, rng=rng(4))
+    cost = Rosenbrock(6)
+    cfg = base.replace(polish="least-squares", polish_evaluations=2000)
+    res = minimize(cost, bounds, config=cfg, rng=rng(4))
+    # The GA part is unchanged (same seed); the polish takes the GA's best to the minimum.
+    assert res.history == plain.history
+    assert plain.f > f_star + 1e-3
+    np.testing.assert_allclose(res.x, x_star, rtol=0, atol=LSQ_X_TOL)
+    assert res.f == pytest.approx(f_star, abs=LSQ_F_TOL)
+    # Every row counted: the GA's plus the polish's (residuals and Jacobians), within budget.
+    assert res.evaluations == cost.rows
+    assert 0 < res.evaluations - plain.evaluations <= cfg.polish_evaluations
+
+
+def test_least_squares_polish_keeps_the_ga_best_when_it_cannot_improve():
+    bounds, _, _ = rosenbrock_box(3)
+    base = ga_only(generations=30)
+    plain = minimize(Rosenbrock(6), bounds, config=base, rng=rng(5))
+    cost = Rosenbrock(6, jacobian_sign=-1.0)
+    cfg = base.replace(polish="least-squares", polish_evaluations=300)
+    res = minimize(cost, bounds, config=cfg, rng=rng(5))
+    assert cost.jacobians > 0  # it tried
+    assert res.x.tobytes() == plain.x.tobytes() and res.f == plain.f
+    assert res.evaluations == cost.rows > plain.evaluations
+
+
+def test_least_squares_polish_needs_residuals_and_jacobian():
+    cfg = ga_only(generations=2, polish="least-squares")
+    with pytest.raises(TypeError, match=r"residuals.*jacobian.*jacobian_rows") as info:
+        minimize(sphere, SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
+    message = str(info.value)
+    assert "least-squares" in message and "l-bfgs-b" in message and "\n" not in message
+
+    class NoRows:  # residuals and Jacobian, but no jacobian_rows: still refused
+        def __call__(self, x):
+            return sphere(x)
+
+        def residuals(self, x):
+            return x
+
+        def jacobian(self, x):
+            return np.eye(len(x))
+
+    assert not isinstance(NoRows(), LeastSquaresCost)
+    with pytest.raises(TypeError, match="jacobian_rows"):
+        minimize(NoRows(), SPHERE_BOUNDS_10, config=cfg, rng=rng(0))
+
+
+def test_least_squares_is_an_accepted_polish():
+    assert GAConfig.default(polish="least-squares").polish == "least-squares"
+    with pytest.raises(ValueError, match="least-squares"):
+        GAConfig.default(polish="gauss-newton")

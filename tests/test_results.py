@@ -2,7 +2,8 @@
 
 Every check reads the written files back (csv, npz, json, model.xml) and recomputes what they
 claim with independent code: MuJoCo's own `mj_inverse` on the saved model, trapezoid integrals
-of the written powers, the potential energy from the written centre of mass.
+of the written powers, the potential energy from the written centre of mass, and for a
+`bspline` result `scipy.interpolate.BSpline` on the saved knots and control points.
 """
 
 from __future__ import annotations
@@ -16,10 +17,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from scipy.interpolate import BSpline
 
 from liftmj import assess, ga, results
 from liftmj import model as lm
-from liftmj.solve import Result, solve
+from liftmj.solve import Level, Result, solve
 from liftmj.task import JOINTS, Task
 
 TINY = ga.GAConfig.default().replace(population=12, generations=4, polish=None)
@@ -36,6 +38,13 @@ MIN_ROWS_PER_S = 100
 COEFFICIENT_ATOL = 1e-9
 COEFFICIENT_VEL_ATOL = 1e-7
 COEFFICIENT_ACC_ATOL = 1e-5
+#: The saved B-spline (de Boor evaluation, no ill-conditioned power series) reproduces the
+#: written angles (rad), velocities (rad/s) and accelerations (rad/s²) to rounding.
+SPLINE_ATOL = 1e-12
+SPLINE_VEL_ATOL = 1e-10
+SPLINE_ACC_ATOL = 1e-8
+#: A coarse-to-fine bspline result: levels (3, 6), the GA on 15 genes.
+BSPLINE_SIZE = 6
 
 
 def _strict_json(text: str) -> dict:
@@ -226,3 +235,83 @@ def test_safe_flags_and_peaks_match_the_timeseries(summary: dict,
         flags.append(row["safe"])
     # This short run is not a feasible lift: both verdicts occur, so the check is not vacuous.
     assert any(flags) and not all(flags)
+
+
+# A bspline result: the motion saved as knots and control points, and the solve's levels.
+
+
+@pytest.fixture(scope="module")
+def bspline_result(sample_task: Task) -> Result:
+    task = sample_task.replace(basis="bspline", basis_size=BSPLINE_SIZE)
+    return solve(task, seed=0, ga_config=TINY)
+
+
+@pytest.fixture(scope="module")
+def bspline_out(bspline_result: Result, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("bspline") / "out"
+    bspline_result.write(folder)
+    return folder
+
+
+def test_bspline_npz_holds_knots_and_control_points(bspline_out: Path,
+                                                    bspline_result: Result) -> None:
+    traj = np.load(bspline_out / "trajectory.npz")
+    assert {"spline_knots", "spline_control", "coefficients"} <= set(traj.files)
+    assert traj["coefficients"].shape == (len(JOINTS), 0)
+    n_control = BSPLINE_SIZE + 6  # the genes and 3 per end (angle, velocity, acceleration)
+    knots, control = traj["spline_knots"], traj["spline_control"]
+    assert control.shape == (len(JOINTS), n_control)
+    # Clamped cubic on uniform knots, in seconds.
+    T = bspline_result.task.duration_s
+    assert knots.shape == (n_control + 4,)
+    np.testing.assert_array_equal(knots[:4], 0.0)
+    np.testing.assert_allclose(knots[-4:], T, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.diff(knots[3:-3]), T / (n_control - 3), rtol=1e-12)
+    # The genes are the interior control points.
+    np.testing.assert_array_equal(control[:, 3:3 + BSPLINE_SIZE],
+                                  traj["genes"].reshape(len(JOINTS), BSPLINE_SIZE))
+
+
+def test_bspline_npz_spline_reproduces_the_saved_motion(bspline_out: Path) -> None:
+    traj = np.load(bspline_out / "trajectory.npz")
+    spline = BSpline(traj["spline_knots"], traj["spline_control"].T, 3)
+    t = traj["time"]
+    assert len(t) > 100
+    angle = lm.qpos_to_paper(traj["qpos"])
+    np.testing.assert_allclose(spline(t), angle, rtol=0, atol=SPLINE_ATOL)
+    np.testing.assert_allclose(spline.derivative(1)(t), traj["qvel"], rtol=0,
+                               atol=SPLINE_VEL_ATOL)
+    np.testing.assert_allclose(spline.derivative(2)(t), traj["qacc"], rtol=0,
+                               atol=SPLINE_ACC_ATOL)
+    # At rest at both ends, from the sample's start to its end posture.
+    np.testing.assert_allclose(np.degrees(angle[[0, -1]]),
+                               [Task.sample().start_deg, Task.sample().end_deg], atol=1e-10)
+
+
+def test_bspline_results_json_has_the_levels(bspline_out: Path, bspline_result: Result) -> None:
+    data = _strict_json((bspline_out / "results.json").read_text(encoding="utf-8"))
+    saved = data["optimizer"]["levels"]
+    assert [level["basis_size"] for level in saved] == [3, BSPLINE_SIZE]
+    assert saved == [dataclasses.asdict(level) for level in bspline_result.levels]
+    assert set(saved[0]) == {"basis_size", "J", "evaluations", "wall_s"}
+    assert saved[-1]["J"] == pytest.approx(data["J"], rel=1e-12)
+    assert data["task"]["trajectory"]["basis"] == "bspline"
+
+
+def test_bspline_result_reads_back(bspline_out: Path, bspline_result: Result) -> None:
+    back = Result.read(bspline_out)
+    assert back.task == bspline_result.task
+    np.testing.assert_array_equal(back.genes, bspline_result.genes)
+    assert back.J == bspline_result.J
+    assert back.levels == bspline_result.levels
+    assert all(isinstance(level, Level) for level in back.levels)
+    np.testing.assert_array_equal(back.report.moment, bspline_result.report.moment)
+
+
+def test_poly_result_has_no_spline_and_one_level(out: Path, result: Result) -> None:
+    traj = np.load(out / "trajectory.npz")
+    assert "spline_knots" not in traj.files and "spline_control" not in traj.files
+    assert traj["coefficients"].shape == (len(JOINTS), 8)
+    data = _strict_json((out / "results.json").read_text(encoding="utf-8"))
+    assert [level["basis_size"] for level in data["optimizer"]["levels"]] == [2]
+    assert Result.read(out).levels == result.levels

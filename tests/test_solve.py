@@ -1,4 +1,11 @@
-"""Tests of ``liftmj.solve``: a small GA run of the sample task, its history and counts."""
+"""Tests of ``liftmj.solve``: a small GA run of the sample task, its history and counts, and
+the coarse-to-fine solve of a rich (bspline) basis.
+
+Independent references: the level plan is worked out by hand from its rule (halve, rounding
+up, until the GA's level has at most 20 genes); a cubic B-spline with 8 control points per
+joint can represent motions the paper's 7th-order polynomial cannot, so its optimum must be
+below the polynomial's best-known J* = 1.59348 (`GAConfig.default`'s documented benchmark).
+"""
 
 from __future__ import annotations
 
@@ -10,7 +17,7 @@ import pytest
 
 from liftmj import ga
 from liftmj.cost import Problem
-from liftmj.solve import REPORT_RATE_HZ, Result, report_problem, solve
+from liftmj.solve import REPORT_RATE_HZ, Level, Result, levels, report_problem, solve
 from liftmj.task import Task
 
 #: A small GA budget: the whole module runs in about a second.
@@ -18,6 +25,13 @@ TINY = ga.GAConfig.default().replace(population=12, generations=4, polish=None)
 #: The optimiser's J and the reported J come from the same cost, through batches of
 #: different size; batching is per-sample exact.
 SAME_COST_RTOL = 1e-12
+#: The coarse-to-fine runs: a short GA with its default polish (about a second each).
+SHORT = ga.GAConfig.default(generations=20)
+#: Best-known J of the paper's sample with the paper's 7th-order polynomial basis
+#: (documented in `GAConfig.default`: a 40-start L-BFGS-B search).
+POLY7_BEST_J = 1.59348
+#: The bspline(8) optimum must beat that by at least this share (it does by ~7 %).
+BSPLINE_GAIN = 0.03
 
 
 @pytest.fixture(scope="module")
@@ -108,3 +122,105 @@ def test_progress_is_called_every_generation(sample_task: Task) -> None:
     out = solve(sample_task, seed=0, ga_config=config, progress=lambda g, j: calls.append((g, j)))
     assert [g for g, _ in calls][-1] == 2
     assert calls[-1][1] == pytest.approx(out.history[-1].best)
+
+
+# -- coarse to fine ----------------------------------------------------------------------------
+
+
+def _bspline(size: int, **changes: object) -> Task:
+    return Task.sample().replace(basis="bspline", basis_size=size,
+                                 samples=max(60, 2 * (size + 6)), **changes)
+
+
+@pytest.mark.parametrize(("task", "expected"), [
+    (Task.sample(), (2,)),
+    (Task.sample().replace(basis_size=4), (4,)),  # 20 genes: the GA's limit
+    (Task.sample().replace(basis_size=5), (3, 5)),
+    (Task.sample().replace(basis_size=12), (3, 6, 12)),
+    (_bspline(8), (4, 8)),
+    (_bspline(30), (4, 8, 15, 30)),
+    (_bspline(100), (4, 7, 13, 25, 50, 100)),
+    (_bspline(1, free_end_acceleration=True), (1,)),
+])
+def test_levels_halve_until_the_ga_has_at_most_20_genes(task: Task, expected: tuple) -> None:
+    assert levels(task) == expected
+
+
+@pytest.mark.parametrize("sizes", [(), (4,), (4, 6), (0, 8), (-1, 8)])
+def test_bad_sizes_are_refused_before_any_work(sizes: tuple) -> None:
+    with pytest.raises(ValueError, match=r"sizes=.*basis_size=8") as info:
+        solve(_bspline(8), seed=0, ga_config=TINY, sizes=sizes)
+    assert "\n" not in str(info.value)
+
+
+@pytest.fixture(scope="module")
+def fine() -> Result:
+    return solve(_bspline(8), seed=0, ga_config=SHORT)
+
+
+@pytest.fixture(scope="module")
+def poly7() -> Result:
+    return solve(Task.sample(), seed=0, ga_config=SHORT)
+
+
+def test_coarse_to_fine_bspline_beats_the_paper_polynomial(fine: Result, poly7: Result) -> None:
+    assert fine.genes.shape == (5 * 8,)
+    assert poly7.genes.shape == (5 * 2,)
+    # The same task, cost and grid: only the motion family differs.
+    assert fine.task == Task.sample().replace(basis="bspline", basis_size=8)
+    j_fine, j_poly = fine.J, poly7.J
+    assert j_poly >= POLY7_BEST_J * (1 - 1e-4)  # nothing beats the polynomial's optimum ...
+    assert j_fine < (1 - BSPLINE_GAIN) * min(j_poly, POLY7_BEST_J)  # ... the spline does
+    # And it is a proper optimum of the cost, not a penalty loophole: effort dominated.
+    assert fine.terms["effort"] >= 0.9 * fine.J
+    lo, hi = Problem(fine.task).bounds.T
+    assert np.all((lo <= fine.genes) & (fine.genes <= hi))
+
+
+def test_coarse_to_fine_levels_are_consistent(fine: Result) -> None:
+    assert tuple(level.basis_size for level in fine.levels) == levels(fine.task) == (4, 8)
+    assert all(isinstance(level, Level) for level in fine.levels)
+    # The last level is the result: its J is the result's J, from the task's own problem.
+    j_last, j_result = fine.levels[-1].J, fine.J
+    assert j_last == pytest.approx(j_result, rel=SAME_COST_RTOL)
+    assert j_result == pytest.approx(Problem(fine.task).cost(fine.genes), rel=SAME_COST_RTOL)
+    # The GA ran on the coarsest level: its history is there, at 4 × 5 genes.
+    assert fine.history[0].evaluations == SHORT.population
+    assert fine.levels[0].evaluations >= fine.history[-1].evaluations
+    assert all(level.evaluations > 0 and level.wall_s > 0 for level in fine.levels)
+    assert sum(level.wall_s for level in fine.levels) <= fine.wall_s
+    # The least-squares level improves on the coarse GA optimum (here by about 10 %).
+    assert fine.levels[-1].J < fine.levels[0].J
+
+
+@pytest.mark.parametrize("which", ["fine", "poly7"])
+def test_level_evaluations_sum_to_the_result_evaluations(
+        which: str, request: pytest.FixtureRequest) -> None:
+    result: Result = request.getfixturevalue(which)
+    assert sum(level.evaluations for level in result.levels) == result.evaluations
+
+
+def test_a_single_level_when_the_ga_solves_the_basis_directly(poly7: Result) -> None:
+    assert len(poly7.levels) == 1
+    (only,) = poly7.levels
+    assert only.basis_size == 2
+    j_level, j_result = only.J, poly7.J
+    assert j_level == pytest.approx(j_result, rel=SAME_COST_RTOL)
+    assert only.evaluations == poly7.evaluations
+
+
+def test_coarse_to_fine_is_deterministic(fine: Result) -> None:
+    again = solve(_bspline(8), seed=0, ga_config=SHORT)
+    assert again.genes.tobytes() == fine.genes.tobytes()
+    assert again.J == fine.J
+    assert again.history == fine.history
+    assert [(lv.basis_size, lv.J, lv.evaluations) for lv in again.levels] == [
+        (lv.basis_size, lv.J, lv.evaluations) for lv in fine.levels]
+
+
+def test_sizes_override_the_plan(sample_task: Task) -> None:
+    """`sizes=(task.basis_size,)` solves the task's basis directly (here the paper's)."""
+    out = solve(sample_task, seed=0, ga_config=TINY, sizes=(2,))
+    ref = solve(sample_task, seed=0, ga_config=TINY)
+    assert [lv.basis_size for lv in out.levels] == [2]
+    assert out.genes.tobytes() == ref.genes.tobytes()

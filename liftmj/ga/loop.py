@@ -20,7 +20,7 @@ from liftmj.ga.operators import (
     _mutate_real,
     _select,
 )
-from liftmj.ga.polish import _polish
+from liftmj.ga.polish import _polish, _require_least_squares
 
 
 @dataclass(frozen=True)
@@ -112,6 +112,8 @@ def minimize(
         ValueError: If bounds, initial or the cost's output shape are invalid.
     """
     cfg = GAConfig.default() if config is None else config
+    if cfg.polish == "least-squares":
+        _require_least_squares(cost)  # before the GA's work, not after it
     b = _as_bounds(bounds)
     d = b.shape[0]
     lo, hi = b[:, 0], b[:, 1]

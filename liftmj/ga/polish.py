@@ -54,6 +54,14 @@ class LeastSquaresCost(Protocol):
         ...
 
 
+def _require_least_squares(cost: CostFunction) -> None:
+    """Raise TypeError unless the cost can be polished by least squares."""
+    if not isinstance(cost, LeastSquaresCost):
+        raise TypeError("polish='least-squares' needs a cost with residuals(x), "
+                        "jacobian(x) and jacobian_rows (liftmj.cost.Problem has them); "
+                        "use polish='l-bfgs-b' for a plain cost")
+
+
 def _polish(
     cost: CostFunction,
     x0: np.ndarray,
@@ -65,10 +73,8 @@ def _polish(
     if config.polish == "l-bfgs-b":
         return _polish_lbfgsb(cost, x0, f0, bounds, config.polish_evaluations)
     if config.polish == "least-squares":
-        if not isinstance(cost, LeastSquaresCost):
-            raise TypeError("polish='least-squares' needs a cost with residuals(x), "
-                            "jacobian(x) and jacobian_rows (liftmj.cost.Problem has them); "
-                            "use polish='l-bfgs-b' for a plain cost")
+        _require_least_squares(cost)
+        assert isinstance(cost, LeastSquaresCost)
         return least_squares(cost, x0, bounds, max_evaluations=config.polish_evaluations,
                              f0=f0)
     lo, hi = bounds[:, 0], bounds[:, 1]
