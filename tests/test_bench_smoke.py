@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import pathlib
 import sys
@@ -74,3 +75,52 @@ def test_bench_dynamics_and_configurations():
     names = [c.name for c in bench.configurations(quick=True)]
     assert names[0] == "default" and "de" in names and "paper" in names
     assert len(bench.cache_key(liftmj.Task.sample())) == 16
+
+
+def _script(name: str):
+    """Import scripts/<name>.py (the scripts import each other, so put them on the path)."""
+    scripts = str(BENCH.parent)
+    if scripts not in sys.path:
+        sys.path.insert(0, scripts)
+    return importlib.import_module(name)
+
+
+def test_peer_benchmark_bases_are_valid_tasks():
+    peers = _script("bench_peers")
+    tasks = peers.tasks(peers.moment_task())
+    assert len(tasks) == 2 * (len(peers.POLY_SIZES) + len(peers.BSPLINE_SIZES))
+    for task in tasks:
+        assert task.objective == "moment" and task.penalties.strength == 0.0
+        if task.basis == "bspline":
+            assert task.samples >= peers.SAMPLES_PER_GENE * task.basis_size
+    names = {peers.basis_name(t) for t in tasks}
+    assert len(names) == len(tasks) and "poly7 (paper)" in names
+
+
+def _row(solver: str, basis: str, wall_s: float, j: float) -> dict:
+    return {"solver": solver, "basis": basis, "wall_s": wall_s, "J": j}
+
+
+def test_peer_benchmark_goal_verdict():
+    peers = _script("bench_peers")
+    moco = _row("moco", "collocation", 20.0, 100.0)
+    close_but_slow = _row("liftmj", "a", 4.5, 101.0)  # 1 % but only 4.4x faster
+    fast_but_far = _row("liftmj", "b", 1.0, 106.0)  # 20x faster but 6 % above
+    assert "not met" in peers.goal([moco, close_but_slow, fast_but_far])
+    both = _row("liftmj", "c", 3.9, 104.9)
+    verdict = peers.goal([moco, close_but_slow, fast_but_far, both])
+    assert "met by 1 bases, e.g. c" in verdict and "not met" not in verdict
+    assert "best liftmj J: a: +1.0%" in verdict
+
+
+def test_basis_study_row_of_the_paper_basis():
+    study = _script("basis_study")
+    task = study.basis_task("moment", "poly", 2, False)
+    row = study.run_case(task, 1)
+    # n = 2 is solved by the GA directly: both columns are the same run.
+    assert row["direct"] == {k: row["coarse_to_fine"][k] for k in row["direct"]}
+    assert row["coarse_to_fine"]["levels"] == [2]
+    # The figure docs/bases.md reports for the paper's basis (report-grid J, N²·m²·s).
+    assert row["coarse_to_fine"]["J_median"] == pytest.approx(26211, rel=0.01)
+    spline = study.basis_task("mur", "bspline", 32, True)
+    assert spline.samples == study.SAMPLES_PER_GENE * 32

@@ -70,9 +70,12 @@ def _polish(
     config: GAConfig,
 ) -> tuple[np.ndarray, float, int]:
     """Locally refine ``x0``; return (best x, best f, evaluations used)."""
-    if config.polish == "l-bfgs-b":
+    method = config.polish
+    if method == "auto":
+        method = "least-squares" if isinstance(cost, LeastSquaresCost) else "l-bfgs-b"
+    if method == "l-bfgs-b":
         return _polish_lbfgsb(cost, x0, f0, bounds, config.polish_evaluations)
-    if config.polish == "least-squares":
+    if method == "least-squares":
         _require_least_squares(cost)
         assert isinstance(cost, LeastSquaresCost)
         return least_squares(cost, x0, bounds, max_evaluations=config.polish_evaluations,
