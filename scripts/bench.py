@@ -89,9 +89,9 @@ def configurations(quick: bool) -> list[Config]:
     real = ga.GAConfig.default(encoding="real", crossover="sbx", generations=g_only, **base)
     return [
         Config("default", ga.GAConfig.default(),
-               note="GAConfig.default() as shipped: binary GA + least-squares polish"),
-        Config("binary+l-bfgs-b", ga.GAConfig.default(polish="l-bfgs-b"),
-               note="the default GA with the batched L-BFGS-B polish (the previous default)"),
+               note="GAConfig.default() as shipped: binary GA + batched L-BFGS-B polish"),
+        Config("binary+least-squares", ga.GAConfig.default(polish="least-squares"),
+               note="the default GA with the least-squares polish (cost's own Jacobian)"),
         Config("paper", ga.GAConfig.paper(), note="GAConfig.paper() as stated (50 x 80)"),
         Config("paper@budget", ga.GAConfig.paper(generations=(40 + g_only * 38) // 50),
                note="paper preset at the GA-only budget"),

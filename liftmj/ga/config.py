@@ -15,7 +15,7 @@ _BINARY_CROSSOVERS = ("single_point", "uniform")
 _REAL_CROSSOVERS = ("sbx", "blx")
 _BINARY_MUTATIONS = ("bitflip",)
 _REAL_MUTATIONS = ("polynomial", "gaussian")
-_POLISH_METHODS = ("nelder-mead", "powell", "l-bfgs-b", "least-squares", "auto")
+_POLISH_METHODS = ("nelder-mead", "powell", "l-bfgs-b", "least-squares")
 
 
 def _bad(name: str, value: object, accepted: str) -> ValueError:
@@ -73,9 +73,8 @@ class GAConfig:
             is the best at the last significant improvement (so slow creep accumulates).
         stall_atol: Absolute part of the stall tolerance (>= 0).
         target: Stop with ``"target"`` as soon as the best cost is <= target; ``None`` disables.
-        polish: ``None``, ``"nelder-mead"``, ``"powell"``, ``"l-bfgs-b"``,
-            ``"least-squares"`` or ``"auto"`` (least squares if the cost offers it, else
-            L-BFGS-B): refine the GA's
+        polish: ``None``, ``"nelder-mead"``, ``"powell"``, ``"l-bfgs-b"`` or
+            ``"least-squares"``: refine the GA's
             best inside the bounds (:func:`scipy.optimize.minimize` or, for
             ``"least-squares"``, :func:`scipy.optimize.least_squares`). ``"l-bfgs-b"`` takes
             its gradient from central differences (step ``6e-6`` of each gene's range,
@@ -238,7 +237,7 @@ class GAConfig:
 
     @classmethod
     def default(cls, **changes: Any) -> GAConfig:
-        """Tuned settings: a short binary GA, then a local polish of its best (``"auto"``).
+        """Tuned settings: a short binary GA, then a batched L-BFGS-B polish of its best.
 
         GA: population 40 x up to 60 generations (<= 2400 evaluations with elite 2), binary
         16-bit Gray-coded genes (resolution 1.5e-5 of the range; Gray code avoids Hamming
@@ -249,16 +248,16 @@ class GAConfig:
         encoding were first chosen on sphere, Rastrigin, Rosenbrock and an ill-conditioned
         ellipsoid (10-D and 30-D, 10 seeds).
 
-        Polish: ``"auto"`` with at most 2100 evaluations: on liftmj's cost (a sum of
-        squares with its own Jacobian) trust-region least squares, which in
-        ``scripts/bench.py`` put every seed on J* (gap < 0.001 %) in a median 0.6 s; on any
-        other cost ``"l-bfgs-b"`` (the GA's best refined by L-BFGS-B with batched central
-        differences, 21-row calls), the previous default. With ``"l-bfgs-b"``,
-        ``scripts/bench.py`` on
-        liftmj's sample lift (gap to the best-known J* = 1.59348 from a 40-start L-BFGS-B
-        search, 5 seeds, same run): this default put every seed within 0.006 % of J* at a
-        median ``solve`` time of 0.9 s; the plain GA at equal wall time (300 generations)
-        left median gaps of 1.8 % (worst 4.2 %); Powell (1.7 %) and Nelder-Mead (0.1 %)
+        Polish: ``"l-bfgs-b"`` with at most 2100 evaluations (the GA's best refined by
+        L-BFGS-B with batched central differences, 21-row calls). ``"least-squares"`` put
+        every seed of the sample exactly on J* in 0.7 s, but on penalty-dominated lifts
+        (strength exceeded) it ended in worse local minima than L-BFGS-B in 7 of 27 runs
+        (better in 3; ``scripts/polish_study.py``), so it is not the default.
+        ``scripts/bench.py`` on liftmj's sample lift (gap to the best-known J* = 1.59348
+        from a 40-start L-BFGS-B search, 5 seeds, same run): this default put every seed
+        within 0.041 % of J* at a median ``solve`` time of 0.84 s; in an earlier run the
+        plain GA at equal wall time (300 generations) left median gaps of 1.8 % (worst
+        4.2 %); Powell (1.7 %) and Nelder-Mead (0.1 %)
         polishes with single-row calls did worse per second; a real-coded GA alone 17 %;
         scipy's differential_evolution (vectorised) reached 0.001 % at 2.4 s. The paper's
         preset stalls far from the optimum (see `paper`).
@@ -270,7 +269,7 @@ class GAConfig:
             The preset configuration.
         """
         preset = cls(generations=60, mutation_prob=0.0125, stall_generations=50,
-                     polish="auto", polish_evaluations=2100)
+                     polish="l-bfgs-b", polish_evaluations=2100)
         return preset.replace(**changes) if changes else preset
 
     def replace(self, **changes: Any) -> GAConfig:

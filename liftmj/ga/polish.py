@@ -71,8 +71,6 @@ def _polish(
 ) -> tuple[np.ndarray, float, int]:
     """Locally refine ``x0``; return (best x, best f, evaluations used)."""
     method = config.polish
-    if method == "auto":
-        method = "least-squares" if isinstance(cost, LeastSquaresCost) else "l-bfgs-b"
     if method == "l-bfgs-b":
         return _polish_lbfgsb(cost, x0, f0, bounds, config.polish_evaluations)
     if method == "least-squares":
