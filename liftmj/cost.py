@@ -55,7 +55,7 @@ class Evaluation:
     """Everything about one trajectory, at the k + 1 sample instants.
 
     Attributes:
-        genes: (n_genes,) knot angles, rad.
+        genes: (n_genes,) genes (knot angles or control points), rad.
         time_s: (k+1,) s.
         angle, velocity, acceleration: (k+1, 5) paper angles, rad, rad/s, rad/s².
         moment: (k+1, 5) net joint moments, N·m (positive increases the paper angle).
@@ -212,10 +212,14 @@ class Problem:
         return per_instant @ self._weights
 
     def _instant(self, kin: Samples, k: Kinetics) -> tuple[np.ndarray, np.ndarray, dict]:
-        """Per instant: the effort's parts (M/S or M, (..., k+1, 5)), strength, violations."""
+        """Per instant: the effort's parts (M/S or M, (..., k+1, 5)), strength, violations.
+
+        The parts are signed (M/S, not the MUR |M|/S): the same squares, but no kink where a
+        moment changes sign, which a Gauss-Newton step would linearise wrongly.
+        """
         strength = self.strength(kin.angle, kin.velocity, k.moment)
         mur = np.abs(k.moment) / strength
-        effort = mur if self.task.objective == "mur" else k.moment
+        effort = k.moment / strength if self.task.objective == "mur" else k.moment
         return effort, strength, self._violations(kin, k, mur)
 
     def _terms(self, kin: Samples, k: Kinetics) -> tuple[dict, np.ndarray, dict]:
@@ -258,8 +262,9 @@ class Problem:
         and the state is linear in the genes. So the per-instant derivatives come from
         central differences in each of the 15 state variables (JACOBIAN_ROWS perturbed
         trajectories in one batched call, whatever the gene count), chained with the
-        planner's constant gene matrices. The moment is linear in θ̈ and quadratic in θ̇,
-        where central differences are exact; in θ the error is O(step²).
+        planner's constant gene matrices. The error is O(step²) where the residuals are
+        smooth (the moment itself is linear in θ̈ and quadratic in θ̇, where central
+        differences are exact); near a penalty's onset (v^1.5) it is larger, ~1e-6 relative.
         """
         g = np.asarray(genes, dtype=float).reshape(1, -1)
         kin = self.planner.sample(g)

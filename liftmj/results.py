@@ -235,5 +235,7 @@ def read(out_dir: str | os.PathLike[str]) -> Result:
         history=history, evaluations=opt["evaluations"],
         dynamics_samples=opt["dynamics_samples"], wall_s=opt["wall_s"], seed=opt["seed"],
         config=ga.GAConfig(**opt["settings"]), stop_reason=opt["stop_reason"],
-        report=report, levels=tuple(Level(**level) for level in opt.get("levels", [])),
+        report=report, levels=tuple(
+            Level(**(level | {"J": np.inf if level["J"] is None else level["J"]}))
+            for level in opt.get("levels", [])),
     )

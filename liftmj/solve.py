@@ -42,7 +42,8 @@ class Level:
 
     Attributes:
         basis_size: Genes per joint at this level.
-        J: Cost after the level (coarse levels: on at most the default task's samples).
+        J: Cost after the level, on its own samples (coarse levels: the task's, but no
+            more than the default 60 unless a bspline's knot spans need more).
         evaluations: Cost evaluations (rows) the level used.
         wall_s: Wall time of the level, s.
     """
@@ -59,7 +60,7 @@ class Result:
 
     Attributes:
         task: The task solved.
-        genes: (n_genes,) best knot angles, rad.
+        genes: (n_genes,) best genes (knot angles or control points), rad.
         J: Cost at the task's own integration samples (what the optimiser minimised).
         terms: J's parts: effort and each penalty.
         violations: Largest violation of each constraint type (SI units), on the report
@@ -161,13 +162,13 @@ def solve(
     done: list[Level] = []
     genes: np.ndarray | None = None
     previous: Problem | None = None
-    evaluations = dynamics_samples = 0
+    problems: list[Problem] = []
     for size in plan:
         clock = time.perf_counter()
         level = task.replace(basis_size=size)
         if size != plan[-1]:  # coarse levels need no more samples than the default grid
-            level = level.replace(samples=min(task.samples, max(Task().samples,
-                                                                 2 * level.bspline_spans)))
+            least = 2 * level.bspline_spans if task.basis == "bspline" else 0
+            level = level.replace(samples=min(task.samples, max(Task().samples, least)))
         problem = Problem(level, nthread=nthread)
         if previous is None:
             out = ga.minimize(problem, problem.bounds, config=config, rng=rng,
@@ -179,8 +180,7 @@ def solve(
                 previous.planner.sample(genes, time_s=problem.planner.time_s).angle)
             genes, j, _ = ga.least_squares(problem, fitted, problem.bounds,
                                            max_evaluations=LEVEL_EVALUATIONS)
-        evaluations += problem.evaluations
-        dynamics_samples += problem.dynamics_samples
+        problems.append(problem)
         done.append(Level(basis_size=size, J=j, evaluations=problem.evaluations,
                           wall_s=time.perf_counter() - clock))
         previous = problem
@@ -188,6 +188,8 @@ def solve(
     assert genes is not None and previous is not None
     best = previous.evaluate(genes)
     report = report_problem(task, nthread=nthread).evaluate(genes)
+    evaluations = sum(p.evaluations for p in problems)
+    dynamics_samples = sum(p.dynamics_samples for p in problems)
     return Result(
         task=task,
         genes=genes,

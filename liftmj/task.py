@@ -281,7 +281,8 @@ class Task:
             # Fewer than two samples per knot span leave the cost blind between samples.
             raise _fail("samples", self.samples,
                         f"at least {2 * self.bspline_spans} (2 per knot span of a bspline of "
-                        f"size {size}); raise cost.samples or lower trajectory.basis_size")
+                        f"size {size}); raise cost.samples (--samples) or lower "
+                        "trajectory.basis_size (--basis-size)")
         for name in ("start_deg", "end_deg"):
             for joint, angle in zip(JOINTS, getattr(self, name), strict=True):
                 low, high = self.ranges_deg[joint]

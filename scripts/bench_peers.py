@@ -33,7 +33,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from basis_study import moment_task
+from basis_study import basis_task, moment_task
 from scipy.interpolate import CubicHermiteSpline
 
 from liftmj import model as lmodel
@@ -46,8 +46,6 @@ from liftmj.trajectory import Samples
 #: Genes per joint of each family in the benchmark.
 POLY_SIZES = (2, 4, 6, 8)
 BSPLINE_SIZES = (8, 16, 24, 32)
-#: Cost samples per gene and joint of a bspline task (its knot spans need two at least).
-SAMPLES_PER_GENE = 4
 
 
 def basis_name(task: Task) -> str:
@@ -66,15 +64,11 @@ def entry(solver: str, basis: str, wall_s: float, report: Evaluation,
             "peak_moment_Nm": dict(zip(JOINTS, peak.round(3).tolist(), strict=True)), **extra}
 
 
-def tasks(base: Task) -> list[Task]:
-    """The liftmj bases of the benchmark, as tasks."""
-    out = []
-    for free in (False, True):
-        out += [base.replace(basis_size=n, free_end_acceleration=free) for n in POLY_SIZES]
-        out += [base.replace(basis="bspline", basis_size=n, free_end_acceleration=free,
-                             samples=max(base.samples, SAMPLES_PER_GENE * n))
-                for n in BSPLINE_SIZES]
-    return out
+def tasks() -> list[Task]:
+    """The liftmj bases of the benchmark, as tasks (`basis_study.basis_task`)."""
+    return [basis_task("moment", basis, n, free) for free in (False, True)
+            for basis, sizes in (("poly", POLY_SIZES), ("bspline", BSPLINE_SIZES))
+            for n in sizes]
 
 
 def liftmj_entry(task: Task, seed: int) -> dict[str, Any]:
@@ -205,7 +199,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     base = moment_task()
     rows: list[dict[str, Any]] = []
-    for task in tasks(base):
+    for task in tasks():
         rows.append(liftmj_entry(task, args.seed))
         print(f"  {rows[-1]['basis']}: J {rows[-1]['J']:.6g}, {rows[-1]['wall_s']:.2f} s",
               flush=True)

@@ -87,12 +87,13 @@ def _script(name: str):
 
 def test_peer_benchmark_bases_are_valid_tasks():
     peers = _script("bench_peers")
-    tasks = peers.tasks(peers.moment_task())
+    study = _script("basis_study")
+    tasks = peers.tasks()
     assert len(tasks) == 2 * (len(peers.POLY_SIZES) + len(peers.BSPLINE_SIZES))
     for task in tasks:
         assert task.objective == "moment" and task.penalties.strength == 0.0
         if task.basis == "bspline":
-            assert task.samples >= peers.SAMPLES_PER_GENE * task.basis_size
+            assert task.samples >= study.SAMPLES_PER_GENE * task.basis_size
     names = {peers.basis_name(t) for t in tasks}
     assert len(names) == len(tasks) and "poly7 (paper)" in names
 

@@ -365,7 +365,8 @@ def test_residuals_are_weighted_effort_and_penalty_roots_per_instant(
     assert r.shape == (k1 * sum(COLUMNS.values()),)
     r = r.reshape(k1, -1)  # instant-major
     w = _trapezoid_weights(ev.time_s)
-    effort = ev.mur if p.task.objective == "mur" else ev.moment
+    # Signed M/S (same squares as the MUR, no kink where a moment changes sign).
+    effort = ev.moment / ev.strength if p.task.objective == "mur" else ev.moment
     start = COLUMNS["effort"]
     np.testing.assert_allclose(r[:, :start], np.sqrt(w)[:, None] * effort,
                                rtol=RESIDUAL_BLOCK_RTOL, atol=1e-300)

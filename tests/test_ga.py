@@ -502,6 +502,17 @@ def test_least_squares_reaches_the_box_minimum(pairs: int, inside: bool):
     assert cost.jacobians >= 2
 
 
+def test_least_squares_holds_genes_with_equal_bounds():
+    # Fixing x1 = 0.5 leaves r = (10 (x2 - 0.25), 0.5) for the first pair: x2 = 0.25, J = 0.25
+    # from that pair; the free second pair goes to (1, 1).
+    bounds = np.array([[0.5, 0.5], [-2.0, 2.0], [-2.0, 2.0], [-2.0, 2.0]])
+    cost = Rosenbrock(4)
+    x, f, _ = least_squares(cost, np.array([0.5, 0.0, -1.0, 1.5]), bounds,
+                            max_evaluations=3000)
+    np.testing.assert_allclose(x, [0.5, 0.25, 1.0, 1.0], rtol=0, atol=LSQ_X_TOL)
+    assert f == pytest.approx(0.25, abs=LSQ_F_TOL)
+
+
 @pytest.mark.parametrize("budget", [1, ROSENBROCK_JACOBIAN_ROWS, ROSENBROCK_JACOBIAN_ROWS + 1,
                                     30, 100])
 def test_least_squares_never_exceeds_its_budget(budget: int):

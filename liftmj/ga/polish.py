@@ -188,6 +188,12 @@ def least_squares(
     lo, hi = bounds[:, 0], bounds[:, 1]
     x0 = np.clip(np.asarray(x0, dtype=float), lo, hi)
     state = _PolishState(n=0, x=x0.copy(), f=f0)
+    free = lo < hi  # trf needs lo < hi: genes with equal bounds are held
+
+    def full(z: np.ndarray) -> np.ndarray:
+        x = x0.copy()
+        x[free] = z
+        return np.clip(x, lo, hi)
 
     def spend(rows: int) -> None:
         if state.n + rows > max_evaluations:
@@ -196,24 +202,27 @@ def least_squares(
 
     def fun(z: np.ndarray) -> np.ndarray:
         spend(1)
-        z = np.clip(z, lo, hi)
-        r = np.asarray(cost.residuals(z), dtype=float)
+        x = full(z)
+        r = np.asarray(cost.residuals(x), dtype=float)
         if not np.all(np.isfinite(r)):
-            raise _PolishBudgetError  # no least-squares step can leave an infeasible point
+            if state.n == 1:
+                raise _PolishBudgetError  # trf cannot start from an infeasible point
+            return r  # trf shrinks its trust region and tries a shorter step
         f = float(r @ r)
         if f < state.f:
-            state.x, state.f = z.copy(), f
+            state.x, state.f = x.copy(), f
         return r
 
     def jac(z: np.ndarray) -> np.ndarray:
         spend(cost.jacobian_rows)
-        return np.asarray(cost.jacobian(np.clip(z, lo, hi)), dtype=float)
+        return np.asarray(cost.jacobian(full(z)), dtype=float)[:, free]
 
-    if np.any(lo < hi):
+    if np.any(free):
         with contextlib.suppress(_PolishBudgetError):
             # trf needs a strictly interior start: nudge genes sitting on a bound inwards.
-            inner = np.clip(x0, lo + 1e-10 * (hi - lo), hi - 1e-10 * (hi - lo))
-            optimize.least_squares(fun, inner, jac=jac, bounds=(lo, hi), method="trf",
-                                   x_scale="jac", ftol=tolerance, xtol=tolerance,
-                                   gtol=tolerance, max_nfev=max_evaluations)
+            span = hi[free] - lo[free]
+            inner = np.clip(x0[free], lo[free] + 1e-10 * span, hi[free] - 1e-10 * span)
+            optimize.least_squares(fun, inner, jac=jac, bounds=(lo[free], hi[free]),
+                                   method="trf", x_scale="jac", ftol=tolerance,
+                                   xtol=tolerance, gtol=tolerance, max_nfev=max_evaluations)
     return state.x, state.f, state.n
