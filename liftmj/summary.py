@@ -75,6 +75,10 @@ def table(data: dict[str, Any], *, wall_s: float | None = None) -> str:
     if "verification" in data:
         rows.append(verification(data["verification"]))
     opt = data["optimizer"]
-    rows.append(f"optimiser: {opt['generations']} generations, {opt['evaluations']} evaluations, "
-                f"{opt['wall_s']:.2f} s" + (f"; total {wall_s:.1f} s" if wall_s else ""))
+    sizes = [level["basis_size"] for level in opt.get("levels", [])]
+    levels = (f" (coarse to fine: GA at {sizes[0]} genes per joint, then least squares at "
+              + ", ".join(map(str, sizes[1:])) + ")") if len(sizes) > 1 else ""
+    rows.append(f"optimiser: {opt['generations']} generations{levels}, {opt['evaluations']} "
+                f"evaluations, {opt['wall_s']:.2f} s"
+                + (f"; total {wall_s:.1f} s" if wall_s else ""))
     return "\n".join(rows)
