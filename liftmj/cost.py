@@ -239,6 +239,13 @@ class Problem:
                                      for name in CONSTRAINTS if weights[name] > 0]
         return np.concatenate(parts, axis=-1)
 
+    def _population(self, genes: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Genes as a population (n, n_genes), counted as n evaluations; and whether one
+        gene vector (n_genes,) was given."""
+        g = np.asarray(genes, dtype=float)
+        self.evaluations += 1 if g.ndim == 1 else len(g)
+        return (g[None], True) if g.ndim == 1 else (g, False)
+
     def residuals(self, genes: np.ndarray) -> np.ndarray:
         """Least-squares form of the cost: residuals r with Σ r² = J.
 
@@ -249,11 +256,9 @@ class Problem:
             (n, m) residuals (or (m,)); m = (k+1) × (5 + the penalty columns with a
             non-zero weight), instant-major.
         """
-        g = np.asarray(genes, dtype=float)
-        g2 = g[None] if g.ndim == 1 else g
-        self.evaluations += len(g2)
+        g2, single = self._population(genes)
         r = self._residuals(self.planner.sample(g2)).reshape(len(g2), -1)
-        return r[0] if g.ndim == 1 else r
+        return r[0] if single else r
 
     def jacobian(self, genes: np.ndarray) -> np.ndarray:
         """∂r/∂genes of `residuals` at one gene vector, (m, n_genes).
@@ -289,12 +294,9 @@ class Problem:
 
         The whole population goes through MuJoCo in one batched call.
         """
-        g = np.asarray(genes, dtype=float)
-        single = g.ndim == 1
-        g2 = g[None] if single else g
+        g2, single = self._population(genes)
         kin = self.planner.sample(g2)
         terms, _, _ = self._terms(kin, self._kinetics(kin))
-        self.evaluations += len(g2)
         total = np.sum(np.stack(list(terms.values())), axis=0)
         total = np.where(np.isfinite(total), total, np.inf)
         return float(total[0]) if single else total

@@ -204,6 +204,11 @@ def write(
     (out / "results.json").write_text(json.dumps(content, indent=2) + "\n", encoding="utf-8")
 
 
+def _inf(record: dict[str, Any]) -> dict[str, Any]:
+    """A results.json record with its nulls back to inf (JSON has no infinity)."""
+    return {k: np.inf if v is None else v for k, v in record.items()}
+
+
 def read(out_dir: str | os.PathLike[str]) -> Result:
     """Load a result folder back (re-evaluated from the saved genes, or measured states)."""
     out = Path(out_dir)
@@ -224,10 +229,7 @@ def read(out_dir: str | os.PathLike[str]) -> Result:
         kin = Samples(npz["time"], lmodel.qpos_to_paper(npz["qpos"]), npz["qvel"], npz["qacc"])
         return measured.result(task, kin, wall_s=opt["wall_s"])
     genes = npz["genes"]
-    history = tuple(
-        ga.Generation(**{k: (np.inf if v is None else v) for k, v in g.items()})  # type: ignore[arg-type]
-        for g in opt["history"]
-    )
+    history = tuple(ga.Generation(**_inf(g)) for g in opt["history"])
     cost = Problem(task).evaluate(genes)
     report = report_problem(task).evaluate(genes)
     return Result(
@@ -235,7 +237,5 @@ def read(out_dir: str | os.PathLike[str]) -> Result:
         history=history, evaluations=opt["evaluations"],
         dynamics_samples=opt["dynamics_samples"], wall_s=opt["wall_s"], seed=opt["seed"],
         config=ga.GAConfig(**opt["settings"]), stop_reason=opt["stop_reason"],
-        report=report, levels=tuple(
-            Level(**(level | {"J": np.inf if level["J"] is None else level["J"]}))
-            for level in opt.get("levels", [])),
+        report=report, levels=tuple(Level(**_inf(level)) for level in opt.get("levels", [])),
     )

@@ -161,7 +161,6 @@ def solve(
     start = time.perf_counter()
     done: list[Level] = []
     genes: np.ndarray | None = None
-    previous: Problem | None = None
     problems: list[Problem] = []
     for size in plan:
         clock = time.perf_counter()
@@ -170,12 +169,13 @@ def solve(
             least = 2 * level.bspline_spans if task.basis == "bspline" else 0
             level = level.replace(samples=min(task.samples, max(Task().samples, least)))
         problem = Problem(level, nthread=nthread)
-        if previous is None:
+        if not problems:
             out = ga.minimize(problem, problem.bounds, config=config, rng=rng,
                               progress=progress, initial=problem.planner.initial_genes()[None])
             genes, j, history, stop_reason = out.x, out.f, out.history, out.stop_reason
         else:
             assert genes is not None
+            previous = problems[-1]
             fitted = problem.planner.fit(
                 previous.planner.sample(genes, time_s=problem.planner.time_s).angle)
             genes, j, _ = ga.least_squares(problem, fitted, problem.bounds,
@@ -183,10 +183,9 @@ def solve(
         problems.append(problem)
         done.append(Level(basis_size=size, J=j, evaluations=problem.evaluations,
                           wall_s=time.perf_counter() - clock))
-        previous = problem
     wall = time.perf_counter() - start
-    assert genes is not None and previous is not None
-    best = previous.evaluate(genes)
+    assert genes is not None
+    best = problems[-1].evaluate(genes)
     report = report_problem(task, nthread=nthread).evaluate(genes)
     evaluations = sum(p.evaluations for p in problems)
     dynamics_samples = sum(p.dynamics_samples for p in problems)

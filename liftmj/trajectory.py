@@ -29,7 +29,7 @@ from numpy.polynomial import chebyshev as cheb
 from numpy.polynomial import polynomial as poly
 from scipy.interpolate import BSpline
 
-from liftmj.task import JOINTS, Task
+from liftmj.task import BASES, JOINTS, Task
 
 #: Degree of the `bspline` family (cubic: C2, the lowest with continuous acceleration).
 BSPLINE_DEGREE = 3
@@ -59,8 +59,9 @@ class Basis:
     kind: str = "poly"
 
     def __post_init__(self) -> None:
-        if self.kind not in ("poly", "bspline"):
-            raise ValueError(f"basis kind {self.kind!r} is unknown; accepted: poly, bspline")
+        if self.kind not in BASES:
+            raise ValueError(f"basis kind {self.kind!r} is unknown; accepted: "
+                             + ", ".join(BASES))
 
     @property
     def boundary_orders(self) -> tuple[int, ...]:
@@ -101,8 +102,8 @@ class Basis:
         if self.kind == "poly":
             return _chebyshev_rows(s, self.degree, order)
         spline = BSpline(self.spline_knots, np.eye(self.n_functions), BSPLINE_DEGREE)
-        return spline.derivative(order)(np.clip(s, 0.0, 1.0)) if order else spline(
-            np.clip(s, 0.0, 1.0))
+        curve = spline.derivative(order) if order else spline
+        return curve(np.clip(s, 0.0, 1.0))
 
     def solve_matrix(self) -> np.ndarray:
         """Basis coefficients per unit [boundary; gene] value, (n_functions, n_functions).

@@ -54,12 +54,13 @@ class LeastSquaresCost(Protocol):
         ...
 
 
-def _require_least_squares(cost: CostFunction) -> None:
-    """Raise TypeError unless the cost can be polished by least squares."""
+def _require_least_squares(cost: CostFunction) -> LeastSquaresCost:
+    """The cost, if it can be polished by least squares; TypeError otherwise."""
     if not isinstance(cost, LeastSquaresCost):
         raise TypeError("polish='least-squares' needs a cost with residuals(x), "
                         "jacobian(x) and jacobian_rows (liftmj.cost.Problem has them); "
                         "use polish='l-bfgs-b' for a plain cost")
+    return cost
 
 
 def _polish(
@@ -74,10 +75,8 @@ def _polish(
     if method == "l-bfgs-b":
         return _polish_lbfgsb(cost, x0, f0, bounds, config.polish_evaluations)
     if method == "least-squares":
-        _require_least_squares(cost)
-        assert isinstance(cost, LeastSquaresCost)
-        return least_squares(cost, x0, bounds, max_evaluations=config.polish_evaluations,
-                             f0=f0)
+        return least_squares(_require_least_squares(cost), x0, bounds,
+                             max_evaluations=config.polish_evaluations, f0=f0)
     lo, hi = bounds[:, 0], bounds[:, 1]
     budget = config.polish_evaluations
     state = _PolishState(n=0, x=x0.copy(), f=f0)
