@@ -155,8 +155,10 @@ class Level:
 
     Attributes:
         basis_size: Genes per joint at this level.
-        J: Cost after the level, on its own samples (coarse levels: the task's, but no
-            more than the default 60 unless a bspline's knot spans need more).
+        samples: Time intervals of its grid (the GA's level: `solve.GA_SAMPLES`; coarser
+            bases: the task's, but no more than the default 60 unless a bspline's knot spans
+            need more; the task's basis: the task's).
+        J: Cost after the level, on its own samples.
         evaluations: Cost evaluations (rows) the level used.
         wall_s: Wall time of the level, s.
         penalty_scale: The factor on the task's range, balance, penetration and floor penalty
@@ -166,6 +168,7 @@ class Level:
     """
 
     basis_size: int
+    samples: int
     J: float
     evaluations: int
     wall_s: float
@@ -210,12 +213,12 @@ class OptimiserRun:
     def __repr__(self) -> str:
         levels = [lv for lv in self.levels if (lv.penalty_scale, lv.strength_scale) == (1, 1)]
         rounds = len(self.levels) - len(levels)
-        path = " -> ".join(f"{lv.basis_size} ({lv.J:.4g})" for lv in levels)
+        path = " -> ".join(f"{lv.basis_size}/{lv.samples} ({lv.J:.4g})" for lv in levels)
         more = f" + {rounds} continuation round(s)" if rounds else ""
         return (f"OptimiserRun: J = {self.J:.5g}, seed {self.seed}, {self.genes.size} genes\n"
                 f"  GA {max(len(self.history) - 1, 0)} generations (stopped: "
                 f"{self.stop_reason}), {self.evaluations} evaluations in {self.wall_s:.2f} s\n"
-                f"  levels, basis (J): {path}{more}")
+                f"  levels, basis/samples (J): {path}{more}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -474,8 +474,8 @@ def test_jacobian_equals_central_differences_of_residuals(
 
 def test_jacobian_costs_jacobian_rows_evaluations(bspline_problem: Problem) -> None:
     p = bspline_problem
-    # ± a step in each of angle, velocity and acceleration of each joint.
-    assert p.jacobian_rows == 2 * 3 * len(JOINTS)
+    # The state and a step in each of angle, velocity and acceleration of each joint.
+    assert p.jacobian_rows == 3 * len(JOINTS) + 1
     genes = p.planner.initial_genes()
     before = p.evaluations
     p.jacobian(genes)

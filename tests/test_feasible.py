@@ -17,7 +17,8 @@ import pytest
 from liftmj.analysis.assess import feasibility
 from liftmj.body.posture import fit_sample_postures
 from liftmj.optimise.cost import Problem
-from liftmj.optimise.solve import CONTINUATION_FACTOR, HARD_CONSTRAINTS, solve
+from liftmj.optimise.ga import GAConfig
+from liftmj.optimise.solve import CONTINUATION_FACTOR, HARD_CONSTRAINTS, solve, stages
 from liftmj.records import Lift
 from liftmj.task import Task, feasibility_tolerances
 
@@ -84,7 +85,8 @@ def test_continuation_raises_the_broken_constraints_weights() -> None:
     task = base.replace(load=dataclasses.replace(base.load, mass_kg=10.0))
     lift = solve(task, seed=0)
     scales = [level.penalty_scale for level in lift.run.levels]
-    assert scales[0] == 1.0 and len(scales) > 1 and scales[1] == CONTINUATION_FACTOR
+    n = len(stages(task, GAConfig.default()))  # the GA's level and the task's grid
+    assert scales[:n] == [1.0] * n and len(scales) > n and scales[n] == CONTINUATION_FACTOR
     # Each round raises a group's weights tenfold or leaves them.
     for levels in ([lv.penalty_scale for lv in lift.run.levels],
                    [lv.strength_scale for lv in lift.run.levels]):
@@ -108,4 +110,5 @@ def test_a_constraint_switched_off_starts_no_continuation_round() -> None:
     tolerance = feasibility_tolerances()
     judged = [n for n in HARD_CONSTRAINTS if getattr(task.penalties, n) > 0]
     assert all(violations[n] <= tolerance[n] for n in judged), violations
-    assert len(lift.run.levels) == 1, [lv.penalty_scale for lv in lift.run.levels]
+    assert len(lift.run.levels) == len(stages(task, GAConfig.default())), [
+        lv.penalty_scale for lv in lift.run.levels]

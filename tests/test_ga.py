@@ -338,10 +338,11 @@ def test_odd_population_without_elitism():
 
 
 def test_bad_cost_output_and_bounds_raise():
+    plain = GAConfig.default(polish="l-bfgs-b")  # the default polish needs residuals
     with pytest.raises(ValueError, match="cost must return"):
-        minimize(lambda x: np.zeros(3), SPHERE_BOUNDS_10, rng=rng(0))
+        minimize(lambda x: np.zeros(3), SPHERE_BOUNDS_10, config=plain, rng=rng(0))
     with pytest.raises(ValueError, match="bounds"):
-        minimize(sphere, np.array([[1.0, 0.0]]), rng=rng(0))
+        minimize(sphere, np.array([[1.0, 0.0]]), config=plain, rng=rng(0))
 
 
 # Configuration --------------------------------------------------------------------------------

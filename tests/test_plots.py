@@ -130,8 +130,8 @@ def test_convergence_stages_run_down_to_the_final_j(result: AssessedLift, tmp_pa
     run = result.lift.run
     assert run is not None
     ga_end = run.history[-1].evaluations
-    levels = (Level(4, 2.0, ga_end + 500, 1.0), Level(8, 1.5, 3000, 2.0),
-              Level(8, 1.6, 400, 1.0, 1.0, 10.0), Level(8, 1.55, 300, 1.0, 10.0, 100.0))
+    levels = (Level(4, 20, 2.0, ga_end + 500, 1.0), Level(8, 60, 1.5, 3000, 2.0),
+              Level(8, 60, 1.6, 400, 1.0, 1.0, 10.0), Level(8, 60, 1.55, 300, 1.0, 10.0, 100.0))
     rich = dataclasses.replace(run, levels=levels, J=1.45)
     stages = convergence.convergence_stages(rich)
     assert [j for _, j, _, _ in stages] == [2.0, 1.5, 1.6, 1.55, 1.45]

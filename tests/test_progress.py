@@ -105,7 +105,8 @@ def test_lift_on_a_terminal_shows_every_phase_and_the_final_j(tmp_path: Path) ->
     assert code == 0, text
     lines = _final_lines(text)
     phases = [line.split(":")[0] for line in lines]
-    assert phases == ["GA", "polish", *[p for p in phases if p.startswith("continuation")],
+    assert phases == ["GA", "polish", "level 2/2",
+                      *[p for p in phases if p.startswith("continuation")],
                       "solved", "verify", "plots"], lines
     assert "3/3" in lines[0]
     data = json.loads((tmp_path / "res" / "results.json").read_text())

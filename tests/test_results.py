@@ -315,8 +315,8 @@ def test_bspline_results_json_has_the_levels(bspline_out: Path, bspline_result: 
     saved = data["optimizer"]["levels"]
     assert [level["basis_size"] for level in saved] == [3, BSPLINE_SIZE]
     assert saved == [dataclasses.asdict(level) for level in bspline_result.run.levels]
-    assert set(saved[0]) == {"basis_size", "J", "evaluations", "wall_s", "penalty_scale",
-                             "strength_scale"}
+    assert set(saved[0]) == {"basis_size", "samples", "J", "evaluations", "wall_s",
+                             "penalty_scale", "strength_scale"}
     assert saved[-1]["J"] == pytest.approx(data["J"], rel=1e-12)
     assert data["task"]["trajectory"]["basis"] == "bspline"
 

@@ -17,7 +17,14 @@ import pytest
 
 from liftmj.optimise import ga
 from liftmj.optimise.cost import Problem
-from liftmj.optimise.solve import REPORT_RATE_HZ, levels, report_problem, solve
+from liftmj.optimise.solve import (
+    GA_SAMPLES,
+    REPORT_RATE_HZ,
+    levels,
+    report_problem,
+    solve,
+    stages,
+)
 from liftmj.progress import Step
 from liftmj.records import Level, Lift
 from liftmj.task import Task
@@ -258,14 +265,32 @@ def test_level_evaluations_sum_to_the_result_evaluations(
     assert sum(level.evaluations for level in result.run.levels) == result.run.evaluations
 
 
-def test_a_single_level_when_the_ga_solves_the_basis_directly(poly7: Lift) -> None:
-    (only,) = _base_levels(poly7)
-    assert only.basis_size == 2
-    rounds = poly7.run.levels[1:]
-    if not rounds:  # no penalty continuation: the GA's level is the result
-        j_level = only.J
+def test_the_ga_on_the_task_basis_is_polished_on_the_task_grid(poly7: Lift) -> None:
+    """The GA searches a coarse grid; least squares on the same basis and the task's grid
+    follows, from the GA's genes as they are."""
+    ga_level, task_level = _base_levels(poly7)
+    assert (ga_level.basis_size, ga_level.samples) == (2, GA_SAMPLES)
+    assert (task_level.basis_size, task_level.samples) == (2, poly7.task.samples)
+    assert task_level.J < ga_level.J * (1 + 1e-3)
+    rounds = poly7.run.levels[2:]
+    if not rounds:  # no penalty continuation: the task's level is the result
+        j_level = task_level.J
         assert j_level == pytest.approx(poly7.J, rel=SAME_COST_RTOL)
-    assert only.evaluations + sum(lv.evaluations for lv in rounds) == poly7.run.evaluations
+    assert sum(lv.evaluations for lv in poly7.run.levels) == poly7.run.evaluations
+
+
+@pytest.mark.parametrize(("task", "config", "expected"), [
+    (Task.sample(), SHORT, ((2, 20), (2, 60))),
+    (Task.sample(), TINY, ((2, 60),)),  # no polish: the raw GA on the task's grid
+    (Task.sample().replace(samples=12), SHORT, ((2, 12),)),  # never more than the task's
+    (Task.sample().replace(samples=90, basis_size=12), TINY, ((3, 20), (6, 60), (12, 90))),
+    (_bspline(8), SHORT, ((4, 20), (8, 60))),
+    # Two samples per knot span at least: 53 spans at 50 control points.
+    (_bspline(100).replace(samples=300), SHORT,
+     ((4, 20), (7, 60), (13, 60), (25, 60), (50, 106), (100, 300))),
+])
+def test_stages_worked_by_hand(task: Task, config: ga.GAConfig, expected: tuple) -> None:
+    assert stages(task, config) == expected
 
 
 def test_coarse_to_fine_is_deterministic(fine: Lift) -> None:

@@ -115,7 +115,8 @@ def build_spec(body: anthropometry.Anthropometry, subject: Subject, load: Load, 
         l5s1_reaction: Add zero-motion joints at L5/S1 (`L5S1_HINGE` unless `lumbar`, and
             `L5S1_SLIDES`): their inverse-dynamics forces are the net moment and the
             reaction force the pelvis exerts on the thorax, in the thorax's axes.
-        drawing: Keep the drawing elements (geoms, sites, lights, cameras) and the motors.
+        drawing: Keep the drawing elements (geoms, sites, lights, cameras, materials,
+            textures) and the motors.
             Without them the bodies, joints and inertias, and so every dynamics quantity
             liftmj reads, are the same (geoms carry no mass here and contacts are off), and
             the forward pass that the optimiser runs tens of thousands of times is cheaper.
@@ -189,8 +190,9 @@ def build_spec(body: anthropometry.Anthropometry, subject: Subject, load: Load, 
     stature = subject.stature_m
     distance = 0.55 * 1.1 * stature / np.tan(np.radians(22.5))
     spec.camera("side").pos = [0.22 * stature, -distance, 0.5 * stature]
-    if not drawing:
-        for group in (spec.actuators, spec.geoms, spec.sites, spec.lights, spec.cameras):
+    if not drawing:  # materials and textures after the geoms using them (~5 MB of texture)
+        for group in (spec.actuators, spec.geoms, spec.sites, spec.lights, spec.cameras,
+                      spec.materials, spec.textures):
             for element in list(group):
                 spec.delete(element)
     return spec

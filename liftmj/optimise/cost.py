@@ -41,14 +41,15 @@ from liftmj.task import Balance, Objective, Penalties, Task
 #: Penalty (constraint) types, in reporting order.
 CONSTRAINTS: tuple[str, ...] = ("range", "strength", "balance", "penetration", "floor")
 
-#: Central-difference step of the state in `Problem.jacobian`, rad (÷ T per time
-#: derivative): about eps**(1/3), which balances truncation and rounding error.
-_STATE_STEP = 6e-6
+#: Forward-difference step of the state in `Problem.jacobian`, rad (÷ T per time
+#: derivative): about √eps, which balances truncation and rounding error.
+_STATE_STEP = 1e-7
+
 
 def jacobian_rows(n_joints: int) -> int:
-    """Perturbed trajectories of one `Problem.jacobian` call: ± each of 3 derivative orders
-    of each joint."""
-    return 2 * 3 * n_joints
+    """Trajectories of one `Problem.jacobian` call: the state itself and a step in each of 3
+    derivative orders of each joint."""
+    return 3 * n_joints + 1
 
 
 class Problem:
@@ -62,8 +63,8 @@ class Problem:
             variant when balance is judged by the centre of pressure, else fixed-foot).
         analysis_dynamics: Batched inverse dynamics of full evaluations (ground reaction
             and L5/S1 load), set up on first use.
-        jacobian_rows: Cost evaluations one `jacobian` call is worth: its perturbed
-            trajectories, ± each of 3 derivative orders of each joint.
+        jacobian_rows: Cost evaluations one `jacobian` call is worth: the state and its
+            perturbed trajectories, a step in each of 3 derivative orders of each joint.
     """
 
     def __init__(self, task: Task, *, body: Body | None = None, samples: int | None = None,
@@ -248,28 +249,28 @@ class Problem:
 
         Every residual at an instant depends only on the state (θ, θ̇, θ̈) at that instant,
         and the state is linear in the genes. So the per-instant derivatives come from
-        central differences in each of the 3 × n_joints state variables (`jacobian_rows`
-        perturbed trajectories in one batched call, whatever the gene count), chained with the
-        planner's constant gene matrices. The error is O(step²) where the residuals are
-        smooth (the moment itself is linear in θ̈ and quadratic in θ̇, where central
-        differences are exact); near a penalty's onset (v^1.5) it is larger, ~1e-6 relative.
+        forward differences in each of the 3 × n_joints state variables (`jacobian_rows`
+        trajectories, the unperturbed one included, in one batched call, whatever the gene
+        count), chained with the planner's constant gene matrices. The error is O(step) where
+        the residuals are smooth (none in θ̈, in which the moment is linear), ~1e-8 relative;
+        near a penalty's onset (v^1.5) it is larger, ~1e-6 relative. Forward rather than
+        central differences: half the rows, and Gauss-Newton steps need no more accuracy.
         """
         g = np.asarray(genes, dtype=float).reshape(1, -1)
         kin = self.planner.sample(g)
         state = np.stack([kin.angle[0], kin.velocity[0], kin.acceleration[0]])  # (3, k+1, n)
         n = state.shape[-1]
         step = _STATE_STEP / self.planner.duration_s ** np.arange(3)  # rad, rad/s, rad/s²
-        probes = np.repeat(state[None], self.jacobian_rows, axis=0).reshape(3, n, 2,
-                                                                          *state.shape)
+        probes = np.repeat(state[None], self.jacobian_rows, axis=0)  # (1 + 3 n, 3, k+1, n)
+        moved = probes[1:].reshape(3, n, *state.shape)
         for order in range(3):
             for joint in range(n):
-                probes[order, joint, 0, order, :, joint] += step[order]
-                probes[order, joint, 1, order, :, joint] -= step[order]
-        probes = probes.reshape(self.jacobian_rows, *state.shape)
+                moved[order, joint, order, :, joint] += step[order]
+        # The steps actually taken (x + h - x differs from h by rounding), (3, n, k+1).
+        taken = ((state + step[:, None, None]) - state).transpose(0, 2, 1)
         self.evaluations += self.jacobian_rows
         r = self._residuals(Samples(kin.time_s, probes[:, 0], probes[:, 1], probes[:, 2]))
-        r = r.reshape(3, n, 2, *r.shape[1:])
-        d = (r[:, :, 0] - r[:, :, 1]) / (2.0 * step[:, None, None, None])  # (3, n, k+1, m)
+        d = (r[1:] - r[0]).reshape(3, n, *r.shape[1:]) / taken[..., None]  # (3, n, k+1, m)
         jac = sum(np.einsum("jtm,tk->tmjk", d[order], matrix)
                   for order, matrix in enumerate(self.planner.gene_matrices))
         return jac.reshape(-1, g.shape[1])

@@ -9,7 +9,10 @@ A GA only searches well in a few dimensions (the paper's 10 genes; at 30–40 it
 converges). A richer basis is therefore solved coarse to fine: the GA (and its polish)
 runs on the same family with about GA_MAX_GENES genes, and each finer level, up to the
 task's basis size, starts from the previous motion fitted onto it and is polished by
-trust-region least squares with the cost's own Jacobian (`Problem.jacobian`).
+trust-region least squares with the cost's own Jacobian (`Problem.jacobian`). The GA only
+has to find the optimum's basin, so it searches a coarse time grid (GA_SAMPLES intervals,
+a third of the default's states); when its basis is the task's, a least-squares level on the
+task's grid follows (`stages`).
 
 The penalties are soft: under a heavy load the optimum can buy effort with a box a couple of
 centimetres inside the thighs, or with a peak 2 % above the subject's strength that a
@@ -51,9 +54,18 @@ REPORT_RATE_HZ = 200.0
 #: Most genes the GA searches directly; richer bases are solved coarse to fine.
 GA_MAX_GENES = 20
 
+#: Time intervals of the GA's grid (at least two per knot span of a B-spline, at most the
+#: task's). On the sample lift and the heavy factorial cases of `scripts/polish_study.py` the
+#: GA on 20 intervals and least squares on the task's 60 end in the same minima as the GA on
+#: 60, at a third of the GA's cost.
+GA_SAMPLES = 20
+
 #: Gauss-Newton iterations of the least-squares polish of each finer level (its evaluation
 #: budget is this times one residual row plus one Jacobian).
 LEVEL_ITERATIONS = 300
+#: Its ftol, xtol and gtol (scipy's): J converged to about this relative change, far
+#: below the optimiser's goal of 0.1 % (a tighter 1e-8 costs a third more evaluations).
+LEVEL_TOLERANCE = 1e-6
 
 #: Geometric constraints whose penalty weights the continuation raises.
 HARD_CONSTRAINTS: tuple[str, ...] = ("range", "balance", "penetration", "floor")
@@ -129,6 +141,35 @@ def levels(task: Task) -> tuple[int, ...]:
     return tuple(reversed(sizes))
 
 
+def stages(task: Task, config: ga.GAConfig, sizes: Sequence[int] | None = None
+           ) -> tuple[tuple[int, int], ...]:
+    """(basis size, samples) of each level of a solve, the GA's first.
+
+    The basis sizes are `sizes` (default `levels(task)`). The GA's level has GA_SAMPLES
+    intervals, each finer level the task's samples but no more than the default 60 below
+    the task's basis, and never fewer than two per knot span of a B-spline; a least-squares
+    level on the task's grid follows a GA on the task's basis. A GA without polish
+    (`GAConfig.polish = None`) on the task's basis runs on the task's grid: its raw result
+    is the lift.
+    """
+    plan = tuple(levels(task) if sizes is None else sizes)
+    if not plan or plan[-1] != task.basis_size or min(plan) < 1:
+        raise fail("sizes", plan, f"basis sizes >= 1 ending at the task's basis_size "
+                   f"{task.basis_size}")
+
+    def samples(size: int, most: int) -> int:
+        least = 2 * task.replace(basis_size=size).bspline_spans if (
+            task.basis is BasisKind.BSPLINE) else 0
+        return min(task.samples, max(most, least))
+
+    raw = config.polish is None and len(plan) == 1
+    out = [(plan[0], task.samples if raw else samples(plan[0], GA_SAMPLES))]
+    out += [(size, samples(size, Task().samples)) for size in plan[1:-1]]
+    if out[-1] != (plan[-1], task.samples):
+        out.append((plan[-1], task.samples))
+    return tuple(out)
+
+
 def _continuation(problem: Problem, report: Problem, genes: np.ndarray, *,
                   progress: ProgressCallback | None
                   ) -> tuple[np.ndarray, list[Problem], list[Level], Evaluation]:
@@ -163,14 +204,15 @@ def _continuation(problem: Problem, report: Problem, genes: np.ndarray, *,
         phase = f"continuation {len(done) + 1}"
         note = f"raised weights: penalties x{hard_scale:g}, strength x{strength_scale:g}"
         genes, j, _ = ga.least_squares(
-            stage, genes, stage.bounds, max_evaluations=budget,
+            stage, genes, stage.bounds, max_evaluations=budget, tolerance=LEVEL_TOLERANCE,
             progress=counter(progress, phase, unit="evaluation", note=note))
         evaluation = report.evaluate(genes)
         before, violations = violations, evaluation.violations
         if strength and violations["strength"] > (1 - STRENGTH_PROGRESS) * before["strength"]:
             strength_on = False  # a higher weight no longer buys strength: leave it there
         problems.append(stage)
-        done.append(Level(basis_size=task.basis_size, J=j, evaluations=stage.evaluations,
+        done.append(Level(basis_size=task.basis_size, samples=task.samples, J=j,
+                          evaluations=stage.evaluations,
                           wall_s=time.perf_counter() - clock, penalty_scale=hard_scale,
                           strength_scale=strength_scale))
     return genes, problems, done, evaluation
@@ -212,23 +254,16 @@ def solve(
     check_postures(task)
     config = ga_config or ga.GAConfig.default()
     check_budget(task, config, seed)
-    plan = tuple(levels(task) if sizes is None else sizes)
-    if not plan or plan[-1] != task.basis_size or min(plan) < 1:
-        raise fail("sizes", plan, f"basis sizes >= 1 ending at the task's basis_size "
-                   f"{task.basis_size}")
+    plan = stages(task, config, sizes)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     done: list[Level] = []
     genes: np.ndarray | None = None
     problems: list[Problem] = []
-    for size in plan:
+    for size, samples in plan:
         clock = time.perf_counter()
-        level = task.replace(basis_size=size)
-        if size != plan[-1]:  # coarse levels need no more samples than the default grid
-            least = 2 * level.bspline_spans if task.basis is BasisKind.BSPLINE else 0
-            level = level.replace(samples=min(task.samples, max(Task().samples, least)))
-        problem = Problem(level, nthread=nthread)
-        note = f"basis {size}: {problem.n_genes} genes, {level.samples} samples"
+        problem = Problem(task.replace(basis_size=size, samples=samples), nthread=nthread)
+        note = f"basis {size}: {problem.n_genes} genes, {samples} samples"
         if not problems:
             out = ga.minimize(
                 problem, problem.bounds, config=config, rng=rng,
@@ -241,17 +276,19 @@ def solve(
         else:
             assert genes is not None
             previous = problems[-1]
-            fitted = problem.planner.fit(
-                previous.planner.sample(genes, time_s=problem.planner.time_s).angle)
+            if size != previous.task.basis_size:  # the same basis keeps its genes
+                genes = problem.planner.fit(
+                    previous.planner.sample(genes, time_s=problem.planner.time_s).angle)
             budget = LEVEL_ITERATIONS * (1 + problem.jacobian_rows)
             phase = f"level {len(problems) + 1}/{len(plan)}"
             genes, j, _ = ga.least_squares(
-                problem, fitted, problem.bounds, max_evaluations=budget,
+                problem, genes, problem.bounds, max_evaluations=budget,
+                tolerance=LEVEL_TOLERANCE,
                 progress=counter(progress, phase, unit="evaluation",
                                  note=f"least squares, {note}"))
         problems.append(problem)
-        done.append(Level(basis_size=size, J=j, evaluations=problem.evaluations,
-                          wall_s=time.perf_counter() - clock))
+        done.append(Level(basis_size=size, samples=samples, J=j,
+                          evaluations=problem.evaluations, wall_s=time.perf_counter() - clock))
     assert genes is not None
     final = problems[-1]  # the task's own problem: the last level is the task's basis and grid
     report = report_problem(task, body=final.body, nthread=nthread)

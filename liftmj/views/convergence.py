@@ -25,14 +25,14 @@ def convergence_stages(run: OptimiserRun) -> list[tuple[str, float, int, str]]:
     done), each finer level and continuation round, and the final J."""
     first = run.levels[0]
     stages = [(f"GA's best polished\n({run.config.polish or 'no polish'}, basis "
-               f"{first.basis_size})", first.J, first.evaluations - run.history[-1].evaluations,
-               "tab:orange")]
+               f"{first.basis_size},\n{first.samples} samples)", first.J,
+               first.evaluations - run.history[-1].evaluations, "tab:orange")]
     for level in run.levels[1:]:
         raised = [f"{name} x{scale:g}" for name, scale in (("penalties", level.penalty_scale),
                                                            ("strength", level.strength_scale))
                   if scale != 1.0]
         label = ("continuation\n" + "\n".join(raised) if raised
-                 else f"level\nbasis {level.basis_size}")
+                 else f"level\nbasis {level.basis_size},\n{level.samples} samples")
         stages.append((label, level.J, level.evaluations, "tab:red" if raised else "tab:green"))
     stages.append(("final J", run.J, 0, "k"))
     return stages

@@ -98,11 +98,13 @@ def table(data: ResultsFile, *, wall_s: float | None = None, verbose: bool = Fal
                     f"averaged ({measured.rate_hz:g} Hz)")
         return "\n".join(rows)
     opt = data.optimizer
-    base = [level.basis_size for level in opt.levels
+    base = [level for level in opt.levels
             if level.penalty_scale == level.strength_scale == 1.0]
     rounds = len(opt.levels) - len(base)
-    levels = (f" (coarse to fine: GA at {base[0]} genes per joint, then least squares at "
-              + ", ".join(map(str, base[1:])) + ")") if len(base) > 1 else ""
+    levels = (f" (coarse to fine: GA at basis {base[0].basis_size} on {base[0].samples} "
+              "samples, then least squares at "
+              + ", ".join(f"{lv.basis_size} on {lv.samples}" for lv in base[1:]) + ")"
+              ) if len(base) > 1 else ""
     more = (f", then {rounds} penalty-continuation round{'s' * (rounds > 1)}"
             if rounds else "")
     rows.append(f"optimiser: J = {data.J:.5g}; {opt.generations} generations{levels}{more}, "

@@ -14,7 +14,7 @@ from liftmj._check import InputError, fail
 
 MAX_BITS = 32
 #: Largest population, generation budget and polish budget: far above any useful setting
-#: (the default is 40 x 60 and 2100), low enough that a typing slip is refused, not run.
+#: (the default is 40 x 60 and 170), low enough that a typing slip is refused, not run.
 #: The machine's memory bounds the population further (`liftmj.optimise.solve.check_budget`).
 MAX_POPULATION = 100_000
 MAX_GENERATIONS = 100_000
@@ -247,7 +247,7 @@ class GAConfig:
 
     @classmethod
     def default(cls, **changes: Any) -> GAConfig:
-        """Tuned settings: a short binary GA, then a batched L-BFGS-B polish of its best.
+        """Tuned settings: a short binary GA, then a short least-squares polish of its best.
 
         GA: population 40 x up to 60 generations (<= 2400 evaluations with elite 2), binary
         16-bit Gray-coded genes (resolution 1.5e-5 of the range; Gray code avoids Hamming
@@ -258,15 +258,18 @@ class GAConfig:
         encoding were first chosen on sphere, Rastrigin, Rosenbrock and an ill-conditioned
         ellipsoid (10-D and 30-D, 10 seeds).
 
-        Polish: ``"l-bfgs-b"`` with at most 2100 evaluations (the GA's best refined by
-        L-BFGS-B with batched central differences, 21-row calls). ``scripts/bench.py`` on the
-        sample lift (5 seeds; gap to the best-known J* = 1.51243 of a 40-start L-BFGS-B
-        search): every seed within 0.080 % of J* (the penalty-continuation rounds of `solve`
-        give that up for strength) at a median ``solve`` time of 1.1 s. The least-squares
-        polish reached the same J in 0.83 s, and after only 10 generations in 0.40 s, but on
-        penalty-dominated lifts (strength exceeded) it ends in other local minima: a higher
-        J than this default in 3 of 27 heavy factorial runs (worst +4.4 %, lower in 1;
-        ``scripts/polish_study.py``), so it is not the default. At about equal evaluations
+        Polish: ``"least-squares"`` with at most 170 evaluations (10 Gauss-Newton steps of one
+        residual row and a 16-row Jacobian). `liftmj.solve` runs the GA and this polish on a
+        coarse grid of `solve.GA_SAMPLES` intervals, then least squares on the task's grid
+        (and the penalty continuation). On the sample lift (``scripts/polish_study.py``, 5
+        seeds) every seed ends within 0.077 % of the best-known J* = 1.51243 (the
+        continuation's strength rounds give that up) at a median ``solve`` time of 0.34-0.42
+        s; the previous default (the GA on the task's grid and a 2100-row L-BFGS-B polish)
+        took 0.9-1.1 s for 0.080 %. On 27 penalty-dominated heavy factorial runs it ends
+        higher than that previous default in 2 (worst +2.9 %: the seeds of either land in
+        minima a few per cent apart) and lower in 4, and no case's median over its seeds is
+        higher. An L-BFGS-B polish on the coarse grid instead (1000 rows) is higher in 1 run
+        and lower in 5, at 0.49 s on the sample. At about equal evaluations
         the GA alone left a median gap of 36 %, a real-coded GA 387 %, scipy's
         differential_evolution 1.2 % (0.02 % with its own polish, at 2.3 s); Powell and
         Nelder-Mead polishes with single-row calls reached the same J at 1.7-1.8 s. The paper's
@@ -279,7 +282,7 @@ class GAConfig:
             The preset configuration.
         """
         preset = cls(generations=60, mutation_prob=0.0125, stall_generations=50,
-                     polish="l-bfgs-b", polish_evaluations=2100)
+                     polish="least-squares", polish_evaluations=170)
         return preset.replace(**changes) if changes else preset
 
     def replace(self, **changes: Any) -> GAConfig:
