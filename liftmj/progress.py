@@ -15,7 +15,8 @@ phase starts a new one. The phases, in the order a lift goes through them:
 - ``GA``: generations of the genetic algorithm on the first (coarsest) level; J is the
   population's best, on that level's basis and samples.
 - ``polish``: the GA's local polish of its best; J is the best found, same level.
-- ``level i/n``: a finer basis, polished by least squares; J on that level's samples.
+- ``level i/n``: a finer basis or grid (`liftmj.optimise.solve.stages`), polished by least
+  squares; J on that level's samples.
 - ``continuation i``: a round of raised penalty weights (`note` says which); J under the
   raised weights.
 - ``solved``: one step with the final J, at the task's samples and weights: the J that

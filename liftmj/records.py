@@ -155,9 +155,6 @@ class Level:
 
     Attributes:
         basis_size: Genes per joint at this level.
-        samples: Time intervals of its grid (the GA's level: `solve.GA_SAMPLES`; coarser
-            bases: the task's, but no more than the default 60 unless a bspline's knot spans
-            need more; the task's basis: the task's).
         J: Cost after the level, on its own samples.
         evaluations: Cost evaluations (rows) the level used.
         wall_s: Wall time of the level, s.
@@ -165,15 +162,20 @@ class Level:
             weights at this level (1; above 1 in a penalty-continuation round, where J is
             under the raised weights).
         strength_scale: The same for the strength penalty's weight.
+        samples: Time intervals of its grid (`liftmj.optimise.solve.stages`: the GA's level
+            `GA_SAMPLES`, or the task's grid for a GA without polish; coarser bases the
+            task's, but no more than the default 60; never fewer than two per knot span of a
+            bspline nor more than the task's; the task's basis the task's). None in a
+            results.json written before levels recorded it.
     """
 
     basis_size: int
-    samples: int
     J: float
     evaluations: int
     wall_s: float
     penalty_scale: float = 1.0
     strength_scale: float = 1.0
+    samples: int | None = dataclasses.field(default=None, metadata=OMIT_IF_NONE)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -185,8 +187,9 @@ class OptimiserRun:
         J: Cost at the task's own integration samples (what the optimiser minimised).
         terms: J's parts: effort and each penalty.
         history: Per GA generation: best, mean, worst J and cumulative evaluations.
-        levels: The coarse-to-fine levels, coarsest (the GA's) first; a single level when
-            the GA solved the task's basis directly.
+        levels: The coarse-to-fine levels (`liftmj.optimise.solve.stages`), the GA's first,
+            then the penalty-continuation rounds; a single level for a GA without polish on
+            the task's basis.
         evaluations: Cost evaluations (trajectories) in all.
         dynamics_samples: Inverse-dynamics states evaluated in all.
         wall_s: Wall time of the optimisation, s.
@@ -213,7 +216,7 @@ class OptimiserRun:
     def __repr__(self) -> str:
         levels = [lv for lv in self.levels if (lv.penalty_scale, lv.strength_scale) == (1, 1)]
         rounds = len(self.levels) - len(levels)
-        path = " -> ".join(f"{lv.basis_size}/{lv.samples} ({lv.J:.4g})" for lv in levels)
+        path = " -> ".join(f"{lv.basis_size}/{lv.samples or '?'} ({lv.J:.4g})" for lv in levels)
         more = f" + {rounds} continuation round(s)" if rounds else ""
         return (f"OptimiserRun: J = {self.J:.5g}, seed {self.seed}, {self.genes.size} genes\n"
                 f"  GA {max(len(self.history) - 1, 0)} generations (stopped: "

@@ -5,9 +5,9 @@ For the sample task's two objectives (`moment`: ∫ Σ M² dt with joint-range p
 genes per joint; `bspline`: 4, 8, 16, 32) and end accelerations fixed (the paper) or free,
 this runs `liftmj.solve` over a few seeds in two ways:
 
-- *direct* (poly only): the GA (`GAConfig.default()`, with its L-BFGS-B polish) on the
-  task's basis itself, `solve(task, sizes=(n,))` — what the paper's method does with more
-  genes;
+- *direct* (poly only): the GA (`GAConfig.default()`, with its least-squares polish, on a
+  coarse grid, then least squares on the task's grid) on the task's basis itself,
+  `solve(task, sizes=(n,))` — what the paper's method does with more genes;
 - *coarse to fine*: `solve(task)`, the default, which for more than 4 genes per joint runs
   the GA on a coarser basis of the same family and polishes each finer level by least
   squares with the cost's Jacobian (`liftmj.optimise.solve.levels`).

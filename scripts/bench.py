@@ -61,14 +61,16 @@ COST_MODULES = ("body/anthropometry", "optimise/cost", "body/dynamics", "body/mj
 CACHE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "renders",
                      "bench_best_known.json")
 
-# Budgets of about the evaluation count (~4400) of the GA on the task's grid and its batched
-# L-BFGS-B polish (the default until the GA moved to a coarse grid, kept as "binary+l-bfgs-b";
-# the default now uses ~2900 evaluations, 2440 of them on the GA's 20-interval grid). One GA
+# Budgets of about the evaluation count (~4400) of the previous default, the GA and a
+# 2100-row batched L-BFGS-B polish, both on the task's grid (the default now uses ~2900, 2440
+# of them on the GA's 20-interval grid). Every polished configuration runs as `solve` runs
+# the default: the GA and its polish on the coarse grid, then least squares on the task's
+# grid and the penalty continuation; the GA-only ones run on the task's grid. One GA
 # generation on the task's grid evaluates 38 trajectories in one batched call (~6 ms); the
 # l-bfgs-b polish evaluates 21 per call (~4 ms, about 100 calls for 2100 rows); the
 # single-row Powell / Nelder-Mead polish pays ~0.4 ms per trajectory, so 1100 of them cost
 # about as much as 2100 batched rows.
-GA_ONLY_GENERATIONS = 115  # 40 + 115 * 38 = 4410 evaluations (the default's 4420)
+GA_ONLY_GENERATIONS = 115  # 40 + 115 * 38 = 4410 evaluations (the previous default's 4420)
 POLISHED_GENERATIONS = 60  # the default's GA: 2320 evaluations + the polish
 LBFGSB_ROWS = 2100  # 100 function-and-gradient evaluations of 21 rows
 SINGLE_ROW_POLISH = 1100  # Powell / Nelder-Mead (1, d) calls
@@ -97,8 +99,8 @@ def configurations(quick: bool) -> list[Config]:
         Config("default", ga.GAConfig.default(),
                note="GAConfig.default() as shipped: binary GA on 20 intervals + least squares"),
         Config("binary+l-bfgs-b",
-               ga.GAConfig.default(polish="l-bfgs-b", polish_evaluations=LBFGSB_ROWS),
-               note="the default GA with the batched L-BFGS-B polish (the previous default)"),
+               ga.GAConfig.default(polish="l-bfgs-b", polish_evaluations=rows),
+               note="the default with the previous default's 2100-row batched L-BFGS-B polish"),
         Config("paper", ga.GAConfig.paper(), note="GAConfig.paper() as stated (50 x 80)"),
         Config("paper@budget", ga.GAConfig.paper(generations=(40 + g_only * 38) // 50),
                note="paper preset at the GA-only budget"),

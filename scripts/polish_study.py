@@ -50,6 +50,7 @@ GOAL_WALL_S, GOAL_GAP = 0.4, 1e-3
 CANDIDATES: dict[str, ga.GAConfig] = {
     "default": ga.GAConfig.default(),
     "30 gen": ga.GAConfig.default(generations=30),
+    # The previous default's polish, here on the GA's coarse grid (as every polish now).
     "l-bfgs-b 2100": ga.GAConfig.default(polish="l-bfgs-b", polish_evaluations=2100),
 }
 
@@ -139,6 +140,12 @@ def main(argv: list[str] | None = None) -> None:
         with open(args.against, encoding="utf-8") as f:
             reference = json.load(f)["runs"]["default"]
         reference_name = f"the default of {args.against}"
+        have = {(r["case"], r["seed"]) for r in reference}
+        wanted = [(case, s) for _, case in heavy_cases() for s in FACTORIAL_SEEDS]
+        missing = [job for job in wanted if job not in have]
+        if missing:  # before the study's minutes of work, not after
+            raise SystemExit(f"{args.against}: no default run of {missing[0]} (and "
+                             f"{len(missing) - 1} more); run the study there first")
     load_before = os.getloadavg()
 
     def log(message: str) -> None:

@@ -7,7 +7,7 @@
 Runs the paper's experimental design (`examples/lido_factorial.toml`: men and women,
 loads 6.8 / 13.6 / 20.5 kg (women not 20.5), techniques free / stoop / squat as start
 postures with the box at the same place, lift times 2 / 4 / 6 s) with the default optimiser
-(`GAConfig.default()`: short binary GA + batched L-BFGS-B polish + penalty continuation) and
+(`GAConfig.default()`: short binary GA + least squares + penalty continuation) and
 several seeds per case, so that the optimiser's noise is visible next to every figure; and
 the paper's sample lift (`Task.sample()`, seed 0) with both strength forms.
 
@@ -176,7 +176,8 @@ def run_one(task: Any, seed: int, *, ga_config: Any = None, nthread: int | None 
     body = Body.for_task(task)
     ev, run = lift.report, lift.run
     a = assess(lift, body)
-    rounds = run.levels[1:]  # after the GA's level: penalty-continuation rounds
+    rounds = [lv for lv in run.levels  # penalty-continuation rounds: raised weights
+              if max(lv.penalty_scale, lv.strength_scale) > 1.0]
     row: dict[str, Any] = dict(meta or {})
     upper = sum(body.anthropometry.segments[n].mass_kg for n in ("thorax", "upper_arm",
                                                                   "forearm"))

@@ -496,8 +496,8 @@ def test_bspline_lift_is_solved_coarse_to_fine_and_saved_as_a_spline(runs) -> No
     cwd, proc = runs["bspline"]
     assert proc.returncode == 0, proc.stderr
     assert "verification: passed" in proc.stdout
-    assert ("(coarse to fine: GA at basis 3 on 20 samples, then least squares at 6 on 60)"
-            in proc.stdout)
+    assert ("(coarse to fine: GA at basis 3 on 20 samples, then least squares at basis 6 on "
+            "60 samples)" in proc.stdout)
     out = cwd / "bs"
     assert set(os.listdir(cwd)) == {"bs"}
     assert set(os.listdir(out)) == RESULT_FILES | {".liftmj-output"}

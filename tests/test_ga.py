@@ -24,6 +24,7 @@ from liftmj.optimise.ga import (
     least_squares,
     minimize,
 )
+from liftmj.optimise.ga.loop import PLAIN_COST_POLISH_EVALUATIONS
 
 # Named tolerances -----------------------------------------------------------------------------
 SPHERE_F_TOL = 1e-5  # 10-D sphere, 300 generations: best cost must be below this
@@ -338,11 +339,20 @@ def test_odd_population_without_elitism():
 
 
 def test_bad_cost_output_and_bounds_raise():
-    plain = GAConfig.default(polish="l-bfgs-b")  # the default polish needs residuals
     with pytest.raises(ValueError, match="cost must return"):
-        minimize(lambda x: np.zeros(3), SPHERE_BOUNDS_10, config=plain, rng=rng(0))
+        minimize(lambda x: np.zeros(3), SPHERE_BOUNDS_10, rng=rng(0))
     with pytest.raises(ValueError, match="bounds"):
-        minimize(sphere, np.array([[1.0, 0.0]]), config=plain, rng=rng(0))
+        minimize(sphere, np.array([[1.0, 0.0]]), rng=rng(0))
+
+
+def test_the_default_config_of_a_plain_cost_polishes_by_l_bfgs_b():
+    """A cost without residuals gets the default GA with the batched L-BFGS-B polish (the
+    default's own least-squares polish needs residuals and a Jacobian)."""
+    res = minimize(sphere, SPHERE_BOUNDS_10, rng=rng(0))
+    ref = minimize(sphere, SPHERE_BOUNDS_10, rng=rng(0), config=GAConfig.default(
+        polish="l-bfgs-b", polish_evaluations=PLAIN_COST_POLISH_EVALUATIONS))
+    assert res.x.tobytes() == ref.x.tobytes() and res.evaluations == ref.evaluations
+    assert res.f < 1e-8  # the polish reached the sphere's minimum
 
 
 # Configuration --------------------------------------------------------------------------------

@@ -130,14 +130,16 @@ def test_convergence_stages_run_down_to_the_final_j(result: AssessedLift, tmp_pa
     run = result.lift.run
     assert run is not None
     ga_end = run.history[-1].evaluations
-    levels = (Level(4, 20, 2.0, ga_end + 500, 1.0), Level(8, 60, 1.5, 3000, 2.0),
-              Level(8, 60, 1.6, 400, 1.0, 1.0, 10.0), Level(8, 60, 1.55, 300, 1.0, 10.0, 100.0))
+    levels = (Level(4, 2.0, ga_end + 500, 1.0, samples=20), Level(8, 1.5, 3000, 2.0),
+              Level(8, 1.6, 400, 1.0, 1.0, 10.0), Level(8, 1.55, 300, 1.0, 10.0, 100.0))
     rich = dataclasses.replace(run, levels=levels, J=1.45)
     stages = convergence.convergence_stages(rich)
     assert [j for _, j, _, _ in stages] == [2.0, 1.5, 1.6, 1.55, 1.45]
     assert [used for _, _, used, _ in stages] == [500, 3000, 400, 300, 0]
     labels = [label for label, *_ in stages]
     assert "basis 4" in labels[0] and "basis 8" in labels[1]
+    # A level's samples when recorded (results.json before levels had them: none shown).
+    assert "20 samples" in labels[0] and "samples" not in labels[1]
     assert "strength x10" in labels[2] and "penalties" not in labels[2]
     assert "penalties x10" in labels[3] and "strength x100" in labels[3]
     assert labels[-1] == "final J"

@@ -12,6 +12,7 @@ import csv
 import dataclasses
 import json
 import math
+import shutil
 from pathlib import Path
 
 import mujoco
@@ -129,6 +130,21 @@ def test_non_finite_history_is_strict_json_and_reads_back(result: Lift, tmp_path
     data = _strict_json((tmp_path / "odd" / "results.json").read_text(encoding="utf-8"))
     assert data["optimizer"]["history"][0]["best"] is None
     assert _read(tmp_path / "odd").run.history == run.history
+
+
+def test_levels_without_samples_read_back(bspline_out: Path, bspline_result: Lift,
+                                          tmp_path: Path) -> None:
+    """A results.json written before levels recorded their samples still reads."""
+    shutil.copytree(bspline_out, tmp_path / "old")
+    path = tmp_path / "old" / "results.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    for level in data["optimizer"]["levels"]:
+        assert level.pop("samples") is not None
+    path.write_text(json.dumps(data), encoding="utf-8")
+    back = _read(tmp_path / "old").run.levels
+    assert [lv.samples for lv in back] == [None] * len(back)
+    assert back == tuple(dataclasses.replace(lv, samples=None)
+                         for lv in bspline_result.run.levels)
 
 
 def test_read_of_an_incomplete_folder_says_what_is_missing(out: Path, tmp_path: Path) -> None:

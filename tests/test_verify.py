@@ -7,6 +7,7 @@ subject's strength everywhere (MUR < 1).
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -120,6 +121,42 @@ def test_continuous_error_falls_for_a_slow_lift(easy_task: Task, easy: Lift) -> 
     section = verify.verify(p.body.model, p.planner, easy.run.genes)[0].to_dict()
     assert section["continuous"]["open_loop_diverged_at_s"] is not None
     assert max(section["continuous"]["max_error_deg"].values()) < 1e-3
+
+
+def _clipped_step_by_step(problem: Problem, genes: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The strength-limited replay as its definition reads: every step's torque clipped at
+    the strength of the state the replay is in, one step at a time (the reference)."""
+    _, q_plan, v, tau, h = verify.discrete_torques(problem.body.model, problem.planner, genes)
+    m = problem.body.model.__copy__()
+    m.opt.timestep, m.opt.integrator = h, mujoco.mjtIntegrator.mjINT_EULER
+    m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_INVDISCRETE
+    data = mujoco.MjData(m)
+    act = [m.actuator(j).id for j in problem.planner.joints]
+    data.qpos[:], data.qvel[:] = q_plan[0], v[0]
+    qpos, ctrl = [data.qpos.copy()], []
+    for n in range(len(tau)):
+        pos, neg = problem.body.strength.both_directions(
+            lm.qpos_to_paper(data.qpos, problem.planner.joints), data.qvel.copy())
+        ctrl.append(np.clip(tau[n], -neg, pos))
+        data.ctrl[act] = ctrl[-1]
+        mujoco.mj_step(m, data)
+        qpos.append(data.qpos.copy())
+    return np.array(qpos), np.array(ctrl)
+
+
+@pytest.mark.parametrize("which", ["hard", "easy"])
+def test_strength_limited_replay_is_the_step_by_step_clip_bit_for_bit(
+        which: str, request: pytest.FixtureRequest, sample_task: Task, easy_task: Task) -> None:
+    """The replay clips only from the first step the open-loop torque exceeds the strength;
+    that is the same replay as clipping every step (exactly: a torque within strength is
+    its own clip)."""
+    lift: Lift = request.getfixturevalue(which)
+    problem = Problem(sample_task if which == "hard" else easy_task)
+    replay = verify.replay_discrete(problem.body.model, problem.planner, lift.run.genes,
+                                    strength=problem.body.strength)
+    qpos, ctrl = _clipped_step_by_step(problem, lift.run.genes)
+    assert replay.qpos.tobytes() == qpos.tobytes()
+    assert replay.ctrl.tobytes() == ctrl.tobytes()
 
 
 def test_strength_limited_replay_of_a_too_hard_lift_falls_behind(

@@ -267,24 +267,45 @@ def replay_discrete(
     """
     t, q_plan, v, tau, h = discrete_torques(model, planner, genes, timestep_s=timestep_s)
     m = _stepping_model(model, h, mujoco.mjtIntegrator.mjINT_EULER)
-    data = mujoco.MjData(m)
     act = _actuator_ids(m, planner.joints)
-    data.qpos[:], data.qvel[:] = q_plan[0], v[0]
-    qpos = np.empty_like(q_plan)
-    qpos[0] = data.qpos
-    ctrl = np.empty_like(tau)
-    for n in range(len(tau)):
-        u = torque_scale * tau[n]
-        if strength is not None:
-            theta = qpos_to_paper(data.qpos, planner.joints)
-            pos, neg = strength.both_directions(theta, data.qvel.copy())
-            u = np.clip(u, -neg, pos)
-        data.ctrl[act] = u
-        ctrl[n] = u
-        mujoco.mj_step(m, data)
-        qpos[n + 1] = data.qpos
+    ctrl = torque_scale * tau
+    qpos, qvel = _euler(m, act, q_plan[0], v[0], ctrl, clip_from=len(ctrl))
+    if strength is not None:
+        # The open-loop replay is the strength-limited one up to the first step whose torque
+        # exceeds the strength at its simulated state (strength evaluated for all steps in one
+        # call: elementwise, so the same numbers as one step at a time); from that step on,
+        # each torque is clipped at the strength of the state the clipped replay reached.
+        pos, neg = strength.both_directions(qpos_to_paper(qpos[:-1], planner.joints),
+                                            qvel[:-1])
+        over = np.flatnonzero(np.any((ctrl > pos) | (ctrl < -neg), axis=1))
+        if over.size:
+            qpos, qvel = _euler(m, act, q_plan[0], v[0], ctrl, clip_from=int(over[0]),
+                                strength=strength, joints=planner.joints)
     name = "discrete" if strength is None else "strength_limited"
     return Replay(name, planner.joints, "Euler", h, t, qpos, q_plan, ctrl)
+
+
+def _euler(m: mujoco.MjModel, act: np.ndarray, q0: np.ndarray, v0: np.ndarray,
+           ctrl: np.ndarray, *, clip_from: int, strength: JointStrength | None = None,
+           joints: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+    """`mj_step` from (q0, v0) with the torques `ctrl` (n, j) on motors `act`; from step
+    `clip_from` on, each clipped in place at ± the strength at the simulated state. Returns
+    qpos and qvel, (n+1, j) each."""
+    data = mujoco.MjData(m)
+    data.qpos[:], data.qvel[:] = q0, v0
+    qpos = np.empty((len(ctrl) + 1, len(q0)))
+    qvel = np.empty_like(qpos)
+    qpos[0], qvel[0] = data.qpos, data.qvel
+    for n in range(len(ctrl)):
+        if n >= clip_from:
+            assert strength is not None
+            pos, neg = strength.both_directions(qpos_to_paper(data.qpos, joints),
+                                                data.qvel.copy())
+            ctrl[n] = np.clip(ctrl[n], -neg, pos)
+        data.ctrl[act] = ctrl[n]
+        mujoco.mj_step(m, data)
+        qpos[n + 1], qvel[n + 1] = data.qpos, data.qvel
+    return qpos, qvel
 
 
 def replay_continuous(

@@ -252,9 +252,10 @@ class Problem:
         forward differences in each of the 3 × n_joints state variables (`jacobian_rows`
         trajectories, the unperturbed one included, in one batched call, whatever the gene
         count), chained with the planner's constant gene matrices. The error is O(step) where
-        the residuals are smooth (none in θ̈, in which the moment is linear), ~1e-8 relative;
-        near a penalty's onset (v^1.5) it is larger, ~1e-6 relative. Forward rather than
-        central differences: half the rows, and Gauss-Newton steps need no more accuracy.
+        the residuals are smooth (the moment itself is linear in θ̈, but strength and
+        penalties are not) plus rounding, ≲1e-6 relative (`tests/test_cost.py`), larger near
+        a penalty's onset (v^1.5). Forward rather than central differences: half the rows,
+        and Gauss-Newton steps need no more accuracy.
         """
         g = np.asarray(genes, dtype=float).reshape(1, -1)
         kin = self.planner.sample(g)

@@ -1,9 +1,9 @@
 """Solve a lifting task: the genetic algorithm on the task's cost, and the lift it gives.
 
-`solve(task)` runs the GA (`liftmj.optimise.ga`) on `Problem(task).cost`, one batched call
-per generation, and returns a predicted `Lift`: the optimum's full time histories on a fine
-report grid and its `OptimiserRun` (the best genes, J and its terms, the GA's history and
-counts).
+`solve(task)` runs the GA (`liftmj.optimise.ga`) on the task's cost (`Problem`), one batched
+call per generation, polishes its best by least squares, and returns a predicted `Lift`: the
+optimum's full time histories on a fine report grid and its `OptimiserRun` (the best genes,
+J and its terms, the GA's history and counts).
 
 A GA only searches well in a few dimensions (the paper's 10 genes; at 30–40 it no longer
 converges). A richer basis is therefore solved coarse to fine: the GA (and its polish)

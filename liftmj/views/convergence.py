@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from liftmj.analysis.assess import AssessedLift
-from liftmj.records import OptimiserRun
+from liftmj.records import Level, OptimiserRun
 from liftmj.views.figure import finish, grid, new_figure
 
 
@@ -20,19 +20,24 @@ def _positive(values: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(values) & (values > 0), values, np.nan)
 
 
+def _grid(level: Level) -> str:
+    """",\nN samples" of a level (unknown in results written before levels had them)."""
+    return "" if level.samples is None else f",\n{level.samples} samples"
+
+
 def convergence_stages(run: OptimiserRun) -> list[tuple[str, float, int, str]]:
     """After the GA: (label, J, evaluations it used, colour) of its polish (the GA's level
     done), each finer level and continuation round, and the final J."""
     first = run.levels[0]
     stages = [(f"GA's best polished\n({run.config.polish or 'no polish'}, basis "
-               f"{first.basis_size},\n{first.samples} samples)", first.J,
+               f"{first.basis_size}{_grid(first)})", first.J,
                first.evaluations - run.history[-1].evaluations, "tab:orange")]
     for level in run.levels[1:]:
         raised = [f"{name} x{scale:g}" for name, scale in (("penalties", level.penalty_scale),
                                                            ("strength", level.strength_scale))
                   if scale != 1.0]
         label = ("continuation\n" + "\n".join(raised) if raised
-                 else f"level\nbasis {level.basis_size},\n{level.samples} samples")
+                 else f"level\nbasis {level.basis_size}{_grid(level)}")
         stages.append((label, level.J, level.evaluations, "tab:red" if raised else "tab:green"))
     stages.append(("final J", run.J, 0, "k"))
     return stages

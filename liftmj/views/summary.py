@@ -10,6 +10,7 @@ from liftmj.analysis.assess import format_value
 from liftmj.analysis.compare import Comparison
 from liftmj.analysis.verify import Verification
 from liftmj.io.results import ResultsFile
+from liftmj.records import Level
 
 
 def verification(section: Verification) -> str:
@@ -101,9 +102,9 @@ def table(data: ResultsFile, *, wall_s: float | None = None, verbose: bool = Fal
     base = [level for level in opt.levels
             if level.penalty_scale == level.strength_scale == 1.0]
     rounds = len(opt.levels) - len(base)
-    levels = (f" (coarse to fine: GA at basis {base[0].basis_size} on {base[0].samples} "
-              "samples, then least squares at "
-              + ", ".join(f"{lv.basis_size} on {lv.samples}" for lv in base[1:]) + ")"
+    levels = (f" (coarse to fine: GA at basis {base[0].basis_size}{_grid(base[0])}, then "
+              "least squares at "
+              + ", ".join(f"basis {lv.basis_size}{_grid(lv)}" for lv in base[1:]) + ")"
               ) if len(base) > 1 else ""
     more = (f", then {rounds} penalty-continuation round{'s' * (rounds > 1)}"
             if rounds else "")
@@ -113,6 +114,11 @@ def table(data: ResultsFile, *, wall_s: float | None = None, verbose: bool = Fal
     if verbose:
         rows.append("  J's terms: " + ", ".join(f"{k} {v:.3g}" for k, v in data.terms.items()))
     return "\n".join(rows)
+
+
+def _grid(level: Level) -> str:
+    """" on N samples" of a level (unknown in results written before levels had them)."""
+    return "" if level.samples is None else f" on {level.samples} samples"
 
 
 def comparison(data: Comparison) -> str:

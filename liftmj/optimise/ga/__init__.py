@@ -16,7 +16,8 @@ Common to both: a fixed population size; tournament or fitness-proportional sele
 (stochastic universal sampling) with linear (Goldberg) or rank scaling; elitism (the ``elite``
 best individuals are copied unchanged into the next generation and are not re-evaluated);
 stopping on a generation budget, on stalled improvement or on reaching a target cost; and an
-optional local polish of the best individual with :func:`scipy.optimize.minimize`.
+optional local polish of the best individual with :func:`scipy.optimize.minimize`, or, for a
+cost that offers its residuals and their Jacobian, :func:`scipy.optimize.least_squares`.
 
 Cost-function contract:
 

@@ -259,21 +259,23 @@ class GAConfig:
         ellipsoid (10-D and 30-D, 10 seeds).
 
         Polish: ``"least-squares"`` with at most 170 evaluations (10 Gauss-Newton steps of one
-        residual row and a 16-row Jacobian). `liftmj.solve` runs the GA and this polish on a
+        residual row and a 3 n + 1-row Jacobian for n joints: 16 rows for the paper's five,
+        about 8 steps with the lumbar joint). `liftmj.solve` runs the GA and this polish on a
         coarse grid of `solve.GA_SAMPLES` intervals, then least squares on the task's grid
-        (and the penalty continuation). On the sample lift (``scripts/polish_study.py``, 5
-        seeds) every seed ends within 0.077 % of the best-known J* = 1.51243 (the
-        continuation's strength rounds give that up) at a median ``solve`` time of 0.34-0.42
-        s; the previous default (the GA on the task's grid and a 2100-row L-BFGS-B polish)
-        took 0.9-1.1 s for 0.080 %. On 27 penalty-dominated heavy factorial runs it ends
+        (and the penalty continuation). On the sample lift (``scripts/bench.py``, 5 seeds)
+        every seed ends within 0.077 % of the best-known J* = 1.51243 (the continuation's
+        strength rounds give that up) at a median ``solve`` time of 0.34 s (0.34-0.42 s in
+        other runs on this shared 2-core machine); the previous default (the GA on the task's
+        grid and a 2100-row L-BFGS-B polish) took 1.0-1.1 s for 0.080 %. On 27
+        penalty-dominated heavy factorial runs (``scripts/polish_study.py --against``) it ends
         higher than that previous default in 2 (worst +2.9 %: the seeds of either land in
         minima a few per cent apart) and lower in 4, and no case's median over its seeds is
-        higher. An L-BFGS-B polish on the coarse grid instead (1000 rows) is higher in 1 run
-        and lower in 5, at 0.49 s on the sample. At about equal evaluations
-        the GA alone left a median gap of 36 %, a real-coded GA 387 %, scipy's
-        differential_evolution 1.2 % (0.02 % with its own polish, at 2.3 s); Powell and
-        Nelder-Mead polishes with single-row calls reached the same J at 1.7-1.8 s. The paper's
-        preset stalls far from the optimum (see `paper`).
+        higher. The 2100-row L-BFGS-B polish on the coarse grid instead: higher in 2 and lower
+        in 6, but 0.48-0.50 s on the sample (over the 0.4 s goal). At about the previous
+        default's evaluations the GA alone left a median gap of 36 %, a real-coded GA 387 %,
+        scipy's differential_evolution 1.2 % (0.02 % with its own polish, at 1.9 s); Powell
+        and Nelder-Mead polishes reached the same J at 1.1-1.2 s. The paper's preset stalls
+        far from the optimum (see `paper`).
 
         Args:
             **changes: Field overrides applied on top of the preset.

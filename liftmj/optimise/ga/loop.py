@@ -22,7 +22,12 @@ from liftmj.optimise.ga.operators import (
     mutate_real,
     select,
 )
-from liftmj.optimise.ga.polish import PolishProgress, polish_best, require_least_squares
+from liftmj.optimise.ga.polish import (
+    LeastSquaresCost,
+    PolishProgress,
+    polish_best,
+    require_least_squares,
+)
 
 
 class StopReason(enum.StrEnum):
@@ -92,6 +97,11 @@ def _stats(index: int, f: np.ndarray, evaluations: int) -> Generation:
     )
 
 
+#: The polish budget of `minimize`'s default for a cost without residuals (what
+#: `GAConfig.default` had before its polish became least squares).
+PLAIN_COST_POLISH_EVALUATIONS = 2100
+
+
 @single_threaded_blas()
 def minimize(
     cost: CostFunction,
@@ -109,7 +119,10 @@ def minimize(
         cost: ``cost(x) -> f`` with ``x`` of shape (n, d) and ``f`` of shape (n,). Called once
             per generation with all new individuals; non-finite values mean "infeasible".
         bounds: Box, shape (d, 2) as ``[lo, hi]`` rows (finite, lo <= hi), any d >= 1.
-        config: GA settings; ``None`` means :meth:`GAConfig.default`.
+        config: GA settings; ``None`` means :meth:`GAConfig.default` (a least-squares
+            polish) for a cost with residuals and a Jacobian (`LeastSquaresCost`), and the
+            same with a batched ``"l-bfgs-b"`` polish of PLAIN_COST_POLISH_EVALUATIONS
+            for any other cost.
         rng: The only source of randomness (same seed -> identical result).
         progress: Optional callback ``progress(generation_index, best_cost)``, called after
             every generation including generation 0.
@@ -127,7 +140,9 @@ def minimize(
     Raises:
         ValueError: If bounds, initial or the cost's output shape are invalid.
     """
-    cfg = GAConfig.default() if config is None else config
+    cfg = config or (GAConfig.default() if isinstance(cost, LeastSquaresCost) else
+                     GAConfig.default(polish="l-bfgs-b",
+                                      polish_evaluations=PLAIN_COST_POLISH_EVALUATIONS))
     if cfg.polish == "least-squares":
         require_least_squares(cost)  # before the GA's work, not after it
     b = as_bounds(bounds)
