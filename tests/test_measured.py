@@ -552,6 +552,9 @@ def test_cli_measure_and_predict(lift, tmp_path):
     done = _liftmj("measure", str(csv_path), "--out", "m", "--no-video", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "peak |M|" in done.stdout
+    # Each assumption is said once, in the summary (not also on stderr).
+    said = done.stdout + done.stderr
+    assert said.count("assumed subject age") == 1, said
     for name in ("results.json", "timeseries.csv", "trajectory.npz", "model.xml", "moments.png"):
         assert (tmp_path / "m" / name).is_file()
     assert not (tmp_path / "m" / "convergence.png").exists()

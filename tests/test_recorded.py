@@ -196,6 +196,9 @@ def test_cli_measures_the_squat_and_says_what_it_assumed(tmp_path: Path) -> None
     assert "assumed subject mass" not in done.stdout
     assert "optimiser:" not in done.stdout  # a measured motion has no optimiser
     assert "lumbar" in done.stdout
+    # Said once (in the summary), and a bodyweight squat gets no lifting index of 0.00.
+    assert (done.stdout + done.stderr).count("assumed subject age") == 1
+    assert "NIOSH: no load" in done.stdout and "lifting index 0.00" not in done.stdout
 
 
 def test_cli_refuses_walking_in_one_line(tmp_path: Path) -> None:

@@ -277,7 +277,7 @@ def cmd_measure(args: argparse.Namespace) -> int:
     def log(message: str) -> None:
         print(message, file=sys.stderr)
 
-    if not args.quiet:
+    if args.predict and not args.quiet:  # (without --predict the summary below lists them)
         for line in (*found.measurement.assumed, *found.measurement.notes,
                      *found.measurement.warnings):
             log(f"liftmj: {line}")

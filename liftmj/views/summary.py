@@ -80,11 +80,14 @@ def table(data: ResultsFile, *, wall_s: float | None = None, verbose: bool = Fal
                 f"(NIOSH action limit {lb.action_limit_N:.0f} N, maximum permissible "
                 f"{lb.maximum_limit_N:.0f} N)")
     n = data.niosh
-    rows.append(f"NIOSH: lifting index {format_value(n.origin.LI, '.2f')} at origin "
-                f"(RWL {n.origin.RWL_kg:.1f} kg), "
-                f"{format_value(n.destination.LI, '.2f')} at destination "
-                f"(RWL {n.destination.RWL_kg:.1f} kg); above 1: the load exceeds the "
-                "recommended weight limit")
+    if data.task.load.mass_kg == 0.0:  # e.g. a recorded bodyweight squat: not a NIOSH task
+        index = "no load (the lifting index of a zero load is 0 in any posture)"
+    else:
+        index = (f"lifting index {format_value(n.origin.LI, '.2f')} at origin, "
+                 f"{format_value(n.destination.LI, '.2f')} at destination (above 1: the load "
+                 "exceeds the recommended weight limit)")
+    rows.append(f"NIOSH: {index}; RWL {n.origin.RWL_kg:.1f} kg at origin, "
+                f"{n.destination.RWL_kg:.1f} kg at destination")
     b = data.balance
     rows.append(f"balance: {b.verdict} (smallest margin inside the foot: centre of mass "
                 f"{b.min_com_margin_m:.3f} m, of pressure {b.min_cop_margin_m:.3f} m)")
