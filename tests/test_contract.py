@@ -620,11 +620,20 @@ def test_a_signal_during_the_solve_leaves_nothing(tmp_path: Path, signum: int) -
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_during_writing_leaves_the_old_result(shared_result: Path, tmp_path: Path,
                                                        signum: int) -> None:
-    shutil.copytree(shared_result, tmp_path / "res")
-    before = _files(tmp_path)
-    code, err, seconds = _signalled(
-        tmp_path, ("lift", *TINY, "--size", "640x360", "--out", "res"), signum,
-        lambda: _partial(tmp_path))
+    for attempt in range(2):
+        shutil.rmtree(tmp_path / "res", ignore_errors=True)
+        shutil.copytree(shared_result, tmp_path / "res")
+        before = _files(tmp_path)
+        code, err, seconds = _signalled(
+            tmp_path, ("lift", *TINY, "--size", "640x360", "--out", "res"), signum,
+            lambda: _partial(tmp_path))
+        if code != 0 or attempt:
+            break
+        # Seen once in ~20 runs on a loaded machine: the run completed (exit 0) before the
+        # signal took effect, so there was no writing left to interrupt. The result it left
+        # must then be whole and new; the signal is tried once more.
+        no_leftovers(tmp_path)
+        assert _files(tmp_path) != before and (tmp_path / "res" / "results.json").is_file()
     expected = 130 if signum == signal.SIGINT else 128 + signum
     one_line(Done(tmp_path, code, "", err, seconds, {}), expected)
     assert _files(tmp_path) == before  # the previous result, untouched
