@@ -29,7 +29,7 @@ import enum
 import functools
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from importlib import resources
 from typing import Any
 
@@ -135,13 +135,24 @@ def _limb(name: str, mass_kg: float, com_from_origin: float, gyration: float,
                    _cylinder_radius(name, mass_kg, length_m))
 
 
-def _combine(name: str, parts: list[tuple[float, Vec, float]], end_m: Vec,
-             radius_m: float) -> Segment:
-    """One rigid segment of parts (mass, COM, inertia about own COM) in one frame."""
+def lump(parts: Sequence[tuple[float, Vec, float]]) -> tuple[float, Vec, float]:
+    """Rigid parts as one: total mass (kg), common COM (m) and the sagittal inertia about it
+    (kg·m², the parallel-axis theorem).
+
+    Args:
+        parts: (mass kg, COM [x, z] m, inertia about its own COM kg·m²) of each part, all
+            in one frame.
+    """
     mass = sum(m for m, _, _ in parts)
     com = (sum(m * c[0] for m, c, _ in parts) / mass, sum(m * c[1] for m, c, _ in parts) / mass)
     inertia = sum(i + m * ((c[0] - com[0]) ** 2 + (c[1] - com[1]) ** 2) for m, c, i in parts)
-    return Segment(name, mass, com, inertia, end_m, radius_m)
+    return mass, com, inertia
+
+
+def _combine(name: str, parts: list[tuple[float, Vec, float]], end_m: Vec,
+             radius_m: float) -> Segment:
+    """One rigid segment of parts (mass, COM, inertia about own COM) in one frame."""
+    return Segment(name, *lump(parts), end_m, radius_m)
 
 
 #: de Leva's segments of one side and the unpaired ones: their masses make up the body.

@@ -37,7 +37,7 @@ import numpy as np
 from liftmj._check import file_error
 from liftmj._frozen import FrozenMap
 from liftmj._opensim import require_opensim
-from liftmj.body.anthropometry import SEGMENTS, Anthropometry, Segment, Table
+from liftmj.body.anthropometry import SEGMENTS, Anthropometry, Segment, Table, lump
 
 #: liftmj segment -> the OpenSim bodies lumped into it (either side's `_r` / `_l`, or bare).
 BODIES: dict[str, tuple[str, ...]] = {
@@ -102,12 +102,10 @@ def _joint_centres(model, state) -> dict[str, np.ndarray]:
 
 
 def _combine(parts: list[_Part]) -> _Part:
-    """One rigid part of several: total mass, common COM, sagittal inertia about it."""
-    masses = np.array([p.mass_kg for p in parts])
-    coms = np.array([p.com for p in parts])
-    com = masses @ coms / masses.sum()
-    inertia = sum(p.inertia for p in parts) + float(masses @ np.sum((coms - com) ** 2, axis=1))
-    return _Part(float(masses.sum()), com, float(inertia))
+    """One rigid part of several (`anthropometry.lump`)."""
+    mass, com, inertia = lump([(p.mass_kg, (float(p.com[0]), float(p.com[1])), p.inertia)
+                               for p in parts])
+    return _Part(mass, np.array(com), inertia)
 
 
 def _lumped(path: str, parts: dict[str, list[_Part]], segment: str) -> _Part:
