@@ -163,10 +163,10 @@ class Level:
             under the raised weights).
         strength_scale: The same for the strength penalty's weight.
         samples: Time intervals of its grid (`liftmj.optimise.solve.stages`: the GA's level
-            `GA_SAMPLES`, or the task's grid for a GA without polish; coarser bases the
-            task's, but no more than the default 60; never fewer than two per knot span of a
-            bspline nor more than the task's; the task's basis the task's). None in a
-            results.json written before levels recorded it.
+            `GA_SAMPLES`, or the task's grid for a GA without polish on the task's basis;
+            coarser bases the task's, but no more than the default 60; never fewer than two
+            per knot span of a bspline nor more than the task's; the task's basis the task's).
+            None in a results.json written before levels recorded it.
     """
 
     basis_size: int

@@ -161,9 +161,9 @@ def read_segments(path: str | os.PathLike[str], table: Anthropometry) -> Anthrop
             "thorax": joint["upper_arm"], "upper_arm": joint["forearm"], "forearm": grip}
     segments = {}
     for seg in SEGMENTS:
-        lump = _lumped(name, parts, seg)
+        part = _lumped(name, parts, seg)
         origin = joint[seg]
-        segments[seg] = Segment(seg, lump.mass_kg, tuple(lump.com - origin), lump.inertia,
+        segments[seg] = Segment(seg, part.mass_kg, tuple(part.com - origin), part.inertia,
                                 tuple(ends[seg] - origin), table.segments[seg].radius_m)
     foot = _lumped(name, parts, "foot")
     ankle = joint["shank"]

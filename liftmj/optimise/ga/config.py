@@ -264,9 +264,10 @@ class GAConfig:
         coarse grid of `solve.GA_SAMPLES` intervals, then least squares on the task's grid
         (and the penalty continuation). On the sample lift (``scripts/bench.py``, 5 seeds)
         every seed ends within 0.077 % of the best-known J* = 1.51243 (the continuation's
-        strength rounds give that up) at a median ``solve`` time of 0.34 s (0.34-0.42 s in
-        other runs on this shared 2-core machine); the previous default (the GA on the task's
-        grid and a 2100-row L-BFGS-B polish) took 1.0-1.1 s for 0.080 %. On 27
+        strength rounds give that up) at a median ``solve`` time of 0.34 s (0.34-0.36 s in
+        two other runs on this shared 2-core machine, 0.42 s in one while it was busier);
+        the previous default (the GA on the task's grid and a 2100-row L-BFGS-B polish) took
+        1.0-1.1 s for 0.080 %. On 27
         penalty-dominated heavy factorial runs (``scripts/polish_study.py --against``) it ends
         higher than that previous default in 2 (worst +2.9 %: the seeds of either land in
         minima a few per cent apart) and lower in 4, and no case's median over its seeds is

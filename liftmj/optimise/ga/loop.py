@@ -140,9 +140,13 @@ def minimize(
     Raises:
         ValueError: If bounds, initial or the cost's output shape are invalid.
     """
-    cfg = config or (GAConfig.default() if isinstance(cost, LeastSquaresCost) else
-                     GAConfig.default(polish="l-bfgs-b",
-                                      polish_evaluations=PLAIN_COST_POLISH_EVALUATIONS))
+    if config is not None:
+        cfg = config
+    elif isinstance(cost, LeastSquaresCost):
+        cfg = GAConfig.default()
+    else:
+        cfg = GAConfig.default(polish="l-bfgs-b",
+                               polish_evaluations=PLAIN_COST_POLISH_EVALUATIONS)
     if cfg.polish == "least-squares":
         require_least_squares(cost)  # before the GA's work, not after it
     b = as_bounds(bounds)
