@@ -26,45 +26,43 @@ from liftmj._threads import available_cpus
 from liftmj.cli.parser import UsageError, build_parser
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+#: Each task flag's destination and the task's (table, key) it sets (`--box` sets two, see
+#: `task_from_args`); `liftmj model` has only the body's flags.
+_TASK_KEYS: dict[str, tuple[str, str]] = {
+    "mass": ("subject", "mass_kg"), "height": ("subject", "stature_m"),
+    "age": ("subject", "age_years"), "gender": ("subject", "gender"),
+    "load": ("load", "mass_kg"), "duration": ("lift", "duration_s"),
+    "start": ("lift", "start_deg"), "end": ("lift", "end_deg"),
+    "strength": ("strength", "kind"), "strength_form": ("strength", "form"),
+    "objective": ("cost", "objective"), "samples": ("cost", "samples"),
+    "basis": ("trajectory", "basis"), "basis_size": ("trajectory", "basis_size"),
+    "free_end_acceleration": ("trajectory", "free_end_acceleration"),
+    "frequency": ("niosh", "frequency_per_min"), "work_duration": ("niosh", "duration_h"),
+    "coupling": ("niosh", "coupling"), "lumbar": ("model", "lumbar"),
+    "balance": ("model", "balance"), "anthropometry": ("model", "anthropometry"),
+    "segments": ("model", "segments"),
+}
+
+
 def task_from_args(args: argparse.Namespace) -> Any:
     """The task of `--case` and the task flags (flags win); the sample if neither is given."""
     from liftmj.task import Task
 
-    base = Task.from_toml(args.case) if args.case else Task.sample()
-    data = base.to_dict()
-    args = argparse.Namespace(**{**dict.fromkeys(_TASK_FLAGS), **vars(args)})  # model: fewer
-    flags = {
-        ("subject", "mass_kg"): args.mass, ("subject", "stature_m"): args.height,
-        ("subject", "age_years"): args.age, ("subject", "gender"): args.gender,
-        ("load", "mass_kg"): args.load, ("lift", "duration_s"): args.duration,
-        ("lift", "start_deg"): args.start, ("lift", "end_deg"): args.end,
-        ("strength", "kind"): args.strength, ("strength", "form"): args.strength_form,
-        ("cost", "objective"): args.objective,
-        ("cost", "samples"): args.samples, ("trajectory", "basis"): args.basis,
-        ("trajectory", "basis_size"): args.basis_size,
-        ("trajectory", "free_end_acceleration"): args.free_end_acceleration,
-        ("niosh", "frequency_per_min"): args.frequency,
-        ("niosh", "duration_h"): args.work_duration, ("niosh", "coupling"): args.coupling,
-        ("model", "lumbar"): args.lumbar, ("model", "balance"): args.balance,
-        ("model", "anthropometry"): args.anthropometry, ("model", "segments"): args.segments,
-    }
-    if args.box is not None:
-        flags[("load", "depth_m")], flags[("load", "height_m")] = args.box
-    for (table, key), value in flags.items():
+    case = getattr(args, "case", None)
+    data = (Task.from_toml(case) if case else Task.sample()).to_dict()
+    for dest, (table, key) in _TASK_KEYS.items():
+        value = getattr(args, dest, None)
         if value is not None:
             data[table][key] = value
+    box = getattr(args, "box", None)
+    if box is not None:
+        data["load"]["depth_m"], data["load"]["height_m"] = box
     return Task.from_dict(data)
 
 
-#: The task flags' destinations (`liftmj model` has only the body's).
-_TASK_FLAGS = ("case", "mass", "height", "age", "gender", "load", "box", "duration", "start",
-               "end", "strength", "strength_form", "objective", "samples", "basis",
-               "basis_size", "free_end_acceleration", "frequency", "work_duration", "coupling",
-               "lumbar", "balance", "anthropometry", "segments")
-
-
 def _given(args: argparse.Namespace) -> bool:
-    return any(getattr(args, n, None) is not None for n in _TASK_FLAGS)
+    return any(getattr(args, n, None) is not None for n in ("case", "box", *_TASK_KEYS))
 
 
 def _ga_config(args: argparse.Namespace) -> Any:
