@@ -296,8 +296,7 @@ def _replay_arrays(replays: Mapping[str, Replay]) -> dict[str, np.ndarray]:
     return out
 
 
-def write(assessed: AssessedLift, out_dir: str | os.PathLike[str], *, body: Body,
-          warnings: list[str] | tuple[str, ...] | None = None) -> None:
+def write(assessed: AssessedLift, out_dir: str | os.PathLike[str], *, body: Body) -> None:
     """Write results.json, timeseries.csv, trajectory.npz, model.xml, model.osim, motion.mot
     and moments.sto of an assessed lift to out_dir (created if missing).
 
@@ -305,8 +304,6 @@ def write(assessed: AssessedLift, out_dir: str | os.PathLike[str], *, body: Body
         assessed: The lift and what was said about it.
         out_dir: The folder.
         body: The lift's body (its model.xml).
-        warnings: The warnings of its run (results.json's `warnings` section); default
-            the assessed lift's own.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -324,8 +321,7 @@ def write(assessed: AssessedLift, out_dir: str | os.PathLike[str], *, body: Body
     np.savez(out / "trajectory.npz", **npz)  # type: ignore[arg-type]
     write_csv(out / "timeseries.csv", *assessed.table())
     interchange.write(ev, out, joints=joints)
-    said = assessed.warnings if warnings is None else warnings
-    content = json_ready(results_file(assessed, warnings=said).to_dict())
+    content = json_ready(results_file(assessed, warnings=assessed.warnings).to_dict())
     (out / "results.json").write_text(json.dumps(content, indent=2) + "\n", encoding="utf-8")
 
 

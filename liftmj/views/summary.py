@@ -51,10 +51,10 @@ def headline(data: ResultsFile) -> str:
     return data.verdict.headline()
 
 
-def table(data: ResultsFile, *, wall_s: float | None = None, verbose: bool = False) -> str:
+def table(data: ResultsFile, *, wall_s: float | None = None) -> str:
     """The summary printed after a lift: the verdict first, then the joints, low back, NIOSH
     and balance with the thresholds they are judged by, feasibility, the forward-dynamics
-    verification, and last how the optimiser found it (its cost terms with `verbose`)."""
+    verification, and last how the optimiser found it."""
     verdicts = data.verdict.joints
     rows = [headline(data), "",
             f"{'joint':<9}{'peak |M| N·m':>13}{'peak MUR':>10}{'at s':>6}{'strength':>15}"
@@ -102,8 +102,7 @@ def table(data: ResultsFile, *, wall_s: float | None = None, verbose: bool = Fal
                     f"averaged ({measured.rate_hz:g} Hz)")
         return "\n".join(rows)
     opt = data.optimizer
-    base = [level for level in opt.levels
-            if level.penalty_scale == level.strength_scale == 1.0]
+    base = [level for level in opt.levels if not level.continuation]
     rounds = len(opt.levels) - len(base)
     levels = (f" (coarse to fine: GA at basis {base[0].basis_size}{_grid(base[0])}, then "
               "least squares at "
@@ -114,8 +113,6 @@ def table(data: ResultsFile, *, wall_s: float | None = None, verbose: bool = Fal
     rows.append(f"optimiser: J = {data.J:.5g}; {opt.generations} generations{levels}{more}, "
                 f"{opt.evaluations} evaluations, {opt.wall_s:.2f} s"
                 + (f"; total {wall_s:.1f} s" if wall_s else ""))
-    if verbose:
-        rows.append("  J's terms: " + ", ".join(f"{k} {v:.3g}" for k, v in data.terms.items()))
     return "\n".join(rows)
 
 
