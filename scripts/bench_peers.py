@@ -38,7 +38,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from liftmj.body import Body
 from liftmj.body import mjcf as lmodel
-from liftmj.io import opensim_model
+from liftmj.io import interchange, opensim_model, osim_xml
 from liftmj.motion.trajectory import Samples
 from liftmj.optimise.solve import report_problem, solve
 from liftmj.records import Evaluation
@@ -93,7 +93,7 @@ def solve_moco(task: Task, mesh_intervals: int, tolerance: float) -> tuple[Any, 
     ranges = task.ranges_rad() - lmodel.UPRIGHT_RAD[:, None]
     for i, joint in enumerate(JOINTS):
         # OpenSim's coordinates are sign × liftmj's qpos (the common models' conventions).
-        path, sign = opensim_model.coordinate_path(joint), opensim_model.sign(joint)
+        path, sign = opensim_model.coordinate_path(joint), osim_xml.coordinate_sign(joint)
         problem.setStateInfo(path, osim.MocoBounds(*sorted(sign * ranges[i])),
                              osim.MocoInitialBounds(sign * start[i]),
                              osim.MocoFinalBounds(sign * end[i]))
@@ -122,7 +122,7 @@ def moco_kinematics(task: Task, solution: Any, time_s: np.ndarray) -> Samples:
     """
     t = np.asarray(solution.getTimeMat()).ravel()
     paths = [opensim_model.coordinate_path(j) for j in JOINTS]
-    signs = np.array([opensim_model.sign(j) for j in JOINTS], dtype=float)
+    signs = interchange.coordinate_signs(JOINTS)
     q = signs * np.column_stack([np.asarray(solution.getStateMat(p)).ravel() for p in paths])
     qd = signs * np.column_stack([np.asarray(solution.getStateMat(
         p.replace("/value", "/speed"))).ravel() for p in paths])

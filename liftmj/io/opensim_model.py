@@ -20,20 +20,16 @@ from typing import Any
 import numpy as np
 
 from liftmj._opensim import require_opensim
-from liftmj.io.osim_xml import ROTATION, coordinate_sign, model_osim
+from liftmj.io import interchange
+from liftmj.io.osim_xml import ROTATION, model_osim
 from liftmj.motion.chain import OPENSIM_COORDINATES
 from liftmj.task import JOINTS, Task
 
 
 def coordinate_path(joint: str) -> str:
     """Model path of a liftmj joint's coordinate value state (`/jointset/<j>/<coord>/value`;
-    the coordinate is `sign(joint)` × qpos)."""
+    the coordinate is `osim_xml.coordinate_sign(joint)` × qpos)."""
     return f"/jointset/{joint}/{OPENSIM_COORDINATES[joint][0]}/value"
-
-
-def sign(joint: str) -> int:
-    """The sign of a joint's OpenSim coordinate against liftmj's qpos (and moment)."""
-    return coordinate_sign(joint)
 
 
 def build(
@@ -50,7 +46,7 @@ def build(
         task: Subject and load (and the joint ranges, if `ranges`).
         actuators: Add one CoordinateActuator per joint (named after the joint, acting on
             its coordinate), so that the control u is the coordinate's moment
-            u × optimal_force in N·m (sign(joint) × liftmj's moment).
+            u × optimal_force in N·m (`osim_xml.coordinate_sign(joint)` × liftmj's moment).
         optimal_force: The actuators' optimal force (1: control = moment in N·m).
         control_limit_Nm: Actuator control bounds ±this (in control units).
         ranges: Set each coordinate's range to the task's joint range; otherwise ±2π.
@@ -89,7 +85,7 @@ def inverse_dynamics(model: Any, qpos: np.ndarray, qvel: np.ndarray, qacc: np.nd
     osim = require_opensim()
     state = model.initSystem()
     coords = [model.getCoordinateSet().get(OPENSIM_COORDINATES[j][0]) for j in joints]
-    signs = np.array([sign(j) for j in joints], dtype=float)
+    signs = interchange.coordinate_signs(joints)
     qpos, qvel, qacc = signs * qpos, signs * qvel, signs * qacc
     order = _mobility_order(state, coords)
     solver = osim.InverseDynamicsSolver(model)
@@ -119,5 +115,4 @@ def _mobility_order(state: Any, coords: list[Any]) -> list[int]:
     return [tags.index(i + 1) for i in range(len(coords))]
 
 
-__all__ = ["ROTATION", "build", "coordinate_path", "inverse_dynamics", "require_opensim",
-           "sign"]
+__all__ = ["ROTATION", "build", "coordinate_path", "inverse_dynamics", "require_opensim"]
