@@ -34,20 +34,16 @@ from liftmj.views.figure import (
     TIME_LABEL,
     FigureFormat,
     figure_format,
+    finish,
     grid,
     new_figure,
     outside_legend,
     save,
 )
-from liftmj.views.figure import finish as finish_figure
 from liftmj.views.sagittal import plot_load_path, plot_stroboscope_stick
 
 #: A plot: draws one assessed lift into one file (its format from the file's suffix).
 PlotFunction = Callable[[AssessedLift, Path], None]
-
-
-def _finish(fig: Figure, assessed: AssessedLift, title: str, path: Path) -> None:
-    finish_figure(fig, assessed.lift, title, path)
 
 
 def _joint_grid(fig: Figure, ylabel: str, joints: tuple[str, ...], *,
@@ -90,7 +86,7 @@ def plot_angles(assessed: AssessedLift, path: Path) -> None:
                      assessed.lift.task.joints)
     outside_legend(ax)
     ax.set_xlabel(TIME_LABEL)
-    _finish(fig, assessed, "Joint angles", path)
+    finish(fig, assessed.lift, "Joint angles", path)
 
 
 def plot_moments(assessed: AssessedLift, path: Path) -> None:
@@ -128,7 +124,8 @@ def plot_moments(assessed: AssessedLift, path: Path) -> None:
               label="strength held at edge of measured range"),
     ]
     legend_ax.legend(handles=handles, loc="center", fontsize=10, frameon=False)
-    _finish(fig, assessed, "Joint moments and strength (positive moments increase the angle)", path)
+    finish(fig, assessed.lift,
+           "Joint moments and strength (positive moments increase the angle)", path)
 
 
 def plot_mur(assessed: AssessedLift, path: Path) -> None:
@@ -142,7 +139,7 @@ def plot_mur(assessed: AssessedLift, path: Path) -> None:
     outside_legend(ax)
     ax.set_ylim(bottom=0.0)
     ax.set_xlabel(TIME_LABEL)
-    _finish(fig, assessed, "Muscular utilisation ratio", path)
+    finish(fig, assessed.lift, "Muscular utilisation ratio", path)
 
 
 def plot_work(assessed: AssessedLift, path: Path) -> None:
@@ -158,7 +155,7 @@ def plot_work(assessed: AssessedLift, path: Path) -> None:
                      joints)
     bottom.set_title("Cumulative joint work", loc="left")
     bottom.set_xlabel(TIME_LABEL)
-    _finish(fig, assessed, "Joint power and work", path)
+    finish(fig, assessed.lift, "Joint power and work", path)
 
 
 def plot_energy(assessed: AssessedLift, path: Path) -> None:
@@ -179,7 +176,7 @@ def plot_energy(assessed: AssessedLift, path: Path) -> None:
     gap = c.total_J[-1] - c.work_J[-1]
     ax.set_title(f"at the end: ΔE = {c.total_J[-1]:.2f} J, work = {c.work_J[-1]:.2f} J "
                  f"(difference {gap:.2g} J)", loc="right", fontsize=9, color="0.3")
-    _finish(fig, assessed, "Energy of body and load", path)
+    finish(fig, assessed.lift, "Energy of body and load", path)
 
 
 def plot_balance(assessed: AssessedLift, path: Path) -> None:
@@ -203,7 +200,7 @@ def plot_balance(assessed: AssessedLift, path: Path) -> None:
     ax.set_title(f"outside the base of support: centre of mass {outside[0]:.0f}%, "
                  f"centre of pressure {outside[1]:.0f}% of the time", loc="right", fontsize=9,
                  color="0.3")
-    _finish(fig, assessed, "Balance", path)
+    finish(fig, assessed.lift, "Balance", path)
 
 
 def plot_lowback(assessed: AssessedLift, path: Path) -> None:
@@ -230,7 +227,7 @@ def plot_lowback(assessed: AssessedLift, path: Path) -> None:
     bottom.set_xlabel(TIME_LABEL)
     grid(bottom)
     outside_legend(bottom)
-    _finish(fig, assessed, "Low back at L5/S1", path)
+    finish(fig, assessed.lift, "Low back at L5/S1", path)
 
 
 def plot_ground(assessed: AssessedLift, path: Path) -> None:
@@ -258,7 +255,7 @@ def plot_ground(assessed: AssessedLift, path: Path) -> None:
                       f"({100 * g.vertical_rms_fraction:.0f} % body weight), forward "
                       f"{g.horizontal_rms_N:.0f} N, centre of pressure {g.cop_rms_m:.3f} m",
                       loc="right", fontsize=9, color="0.3")
-    _finish(fig, assessed, "Ground reaction: force plates and model", path)
+    finish(fig, assessed.lift, "Ground reaction: force plates and model", path)
 
 
 @dataclasses.dataclass(frozen=True)
