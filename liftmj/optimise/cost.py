@@ -85,13 +85,13 @@ class Problem:
         # The optimiser's cost needs the ground reaction only for the centre of pressure, and
         # only while its penalty is on; full evaluations add the L5/S1 joints too. Every
         # variant is without drawing elements, and the extra joints are held at zero motion.
-        self._on = {name: weight > 0 for name, weight in dataclasses.asdict(task.penalties).items()}
+        self._penalty_weights = dataclasses.asdict(task.penalties)
+        self._on = {name: weight > 0 for name, weight in self._penalty_weights.items()}
         cop = task.balance is Balance.COP and self._on["balance"]
         model = self.body.ground_model if cop else self.body.dynamics_model
         self.dynamics = InverseDynamics(model, joints=task.joints, nthread=nthread)
         self.jacobian_rows = jacobian_rows(len(task.joints))
         self._ranges = task.ranges_rad()
-        self._penalty_weights = dataclasses.asdict(task.penalties)
         self._weight_N = self.body.weight_N
         dt = np.diff(self.planner.time_s)
         self._weights = np.zeros(len(self.planner.time_s))  # trapezoidal rule
@@ -114,13 +114,14 @@ class Problem:
         and batches), so a penalty-continuation round costs no set-up; use the two in turn,
         not at once.
         """
-        on = {name: weight > 0 for name, weight in dataclasses.asdict(penalties).items()}
+        weights = dataclasses.asdict(penalties)
+        on = {name: weight > 0 for name, weight in weights.items()}
         if on != self._on:  # the dynamics variant and the skipped work depend on it
             raise ValueError("reweighted: the same constraints must stay on and off "
                              f"(was {self._on}, asked {on}); build a new Problem instead")
         other = copy.copy(self)
         other.task = self.task.replace(penalties=penalties)
-        other._penalty_weights = dataclasses.asdict(penalties)
+        other._penalty_weights = weights
         other.evaluations = 0
         other._states = 0
         return other

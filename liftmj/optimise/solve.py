@@ -121,11 +121,9 @@ def report_problem(task: Task, *, body: Body | None = None,
     return Problem(task, body=body, samples=samples, nthread=nthread)
 
 
-def predicted(task: Task, run: OptimiserRun, *, nthread: int | None = None,
-              report: Problem | None = None) -> Lift:
-    """The predicted lift of a run: its genes evaluated on the task's report grid (`report`,
-    default a new `report_problem`)."""
-    report = report_problem(task, nthread=nthread) if report is None else report
+def predicted(task: Task, run: OptimiserRun, *, nthread: int | None = None) -> Lift:
+    """The predicted lift of a run: its genes evaluated on the task's report grid."""
+    report = report_problem(task, nthread=nthread)
     return Lift(task=task, source=Source.PREDICTED, report=report.evaluate(run.genes), run=run)
 
 
@@ -309,5 +307,5 @@ def solve(
         wall_s=wall, seed=seed, config=config, stop_reason=stop_reason,
     )
     if evaluation is None:
-        return predicted(task, run, report=report)
+        evaluation = report.evaluate(genes)
     return Lift(task=task, source=Source.PREDICTED, report=evaluation, run=run)
