@@ -177,6 +177,11 @@ class Level:
     strength_scale: float = 1.0
     samples: int | None = dataclasses.field(default=None, metadata=OMIT_IF_NONE)
 
+    @property
+    def continuation(self) -> bool:
+        """Whether this is a penalty-continuation round (some weight raised)."""
+        return (self.penalty_scale, self.strength_scale) != (1.0, 1.0)
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class OptimiserRun:
@@ -214,7 +219,7 @@ class OptimiserRun:
         _freeze(self, ("genes",), ("terms",))
 
     def __repr__(self) -> str:
-        levels = [lv for lv in self.levels if (lv.penalty_scale, lv.strength_scale) == (1, 1)]
+        levels = [lv for lv in self.levels if not lv.continuation]
         rounds = len(self.levels) - len(levels)
         path = " -> ".join(f"{lv.basis_size}/{lv.samples or '?'} ({lv.J:.4g})" for lv in levels)
         more = f" + {rounds} continuation round(s)" if rounds else ""

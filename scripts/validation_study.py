@@ -176,8 +176,7 @@ def run_one(task: Any, seed: int, *, ga_config: Any = None, nthread: int | None 
     body = Body.for_task(task)
     ev, run = lift.report, lift.run
     a = assess(lift, body)
-    rounds = [lv for lv in run.levels  # penalty-continuation rounds: raised weights
-              if max(lv.penalty_scale, lv.strength_scale) > 1.0]
+    rounds = [lv for lv in run.levels if lv.continuation]
     row: dict[str, Any] = dict(meta or {})
     upper = sum(body.anthropometry.segments[n].mass_kg for n in ("thorax", "upper_arm",
                                                                   "forearm"))
