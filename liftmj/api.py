@@ -150,10 +150,7 @@ def read(folder: str | os.PathLike[str]) -> AssessedLift:
     """
     saved = results.read(folder)
     with captured_warnings():
-        check = saved.file.verification
-        assessed = analyse(saved.lift(), strength_limited=check is not None
-                           and check.strength_limited is not None)
+        assessed = pipeline.reanalyse(saved, saved.lift())
     found = saved.file.warnings
     said = () if found is None else tuple(m for m, n in found.messages.items() for _ in range(n))
-    return dataclasses.replace(assessed, render=saved.file.render,
-                               outputs_wall_s=saved.file.outputs_wall_s, warnings=said)
+    return dataclasses.replace(assessed, warnings=said)

@@ -132,6 +132,17 @@ def analyse(lift: Lift, *, strength_limited: bool = True,
                         replays=replays)
 
 
+def reanalyse(folder: results.ResultFolder, lift: Lift) -> AssessedLift:
+    """A saved result's lift (`folder.lift()`) verified and assessed again as it was written:
+    with the strength-limited replay if the folder has one, and the folder's render record
+    and output time (a re-analysis renders nothing)."""
+    check = folder.file.verification
+    assessed = analyse(lift, strength_limited=check is not None
+                       and check.strength_limited is not None)
+    return dataclasses.replace(assessed, render=folder.file.render,
+                               outputs_wall_s=folder.file.outputs_wall_s)
+
+
 def _motion(assessed: AssessedLift) -> tuple[np.ndarray, np.ndarray]:
     """The motion a video shows: the discrete replay of a plan, or the measured states."""
     if "discrete" in assessed.replays:

@@ -1,7 +1,7 @@
 """`liftmj verify`: recompute a saved result from its task and genes and compare every file.
 
 `reverify(folder)` re-evaluates the lift from the saved task and genes (a measured lift: its
-saved states), verifies and assesses it again (`liftmj.pipeline.analyse`), writes its result
+saved states), verifies and assesses it again (`liftmj.pipeline.reanalyse`), writes its result
 files to a temporary folder and compares them with the saved ones (`liftmj.io.diff`); the
 forward replays also run on the saved model.xml's own torques (`verify.check_saved`).
 """
@@ -22,7 +22,7 @@ from liftmj._warnings import captured_warnings
 from liftmj.analysis import verify
 from liftmj.body import Body
 from liftmj.io import diff, outdir, results
-from liftmj.pipeline import analyse
+from liftmj.pipeline import reanalyse
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,11 +91,9 @@ def reverify(out_dir: str | os.PathLike[str]) -> Reverification:
         return failed("trajectory.npz", _problem(e))
     except (ValueError, IndexError, KeyError) as e:
         return failed("trajectory.npz", f"its arrays do not fit the task ({_problem(e)})")
-    saved_check = folder.file.verification
-    strength_limited = saved_check is not None and saved_check.strength_limited is not None
     section = None
     with captured_warnings():
-        assessed = analyse(lift, strength_limited=strength_limited)
+        assessed = reanalyse(folder, lift)
         if assessed.verification is not None:
             try:
                 saved = verify.check_saved(folder.model(), saved_arrays, lift.report)
@@ -106,8 +104,6 @@ def reverify(out_dir: str | os.PathLike[str]) -> Reverification:
                 assessed.verification, saved_files=saved,
                 passed=bool(assessed.verification.passed and saved is not None
                             and saved.passed))
-        assessed = dataclasses.replace(assessed, render=folder.file.render,
-                                       outputs_wall_s=folder.file.outputs_wall_s)
         with tempfile.TemporaryDirectory(prefix="liftmj-verify-") as tmp:
             expected = Path(tmp)
             results.write(assessed, expected, body=Body.for_task(lift.task))
