@@ -88,10 +88,17 @@ def _setup(run: Run, cwd: Path) -> None:
         run.prepare(cwd)
 
 
+def _default_sigint() -> None:
+    # A shell starts a background job with SIGINT ignored, and a child inherits that (Python
+    # then leaves it ignored, as a program should): the signal tests would see it ignored
+    # whenever pytest itself runs in the background. Each run starts as a foreground one.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _popen(run: Run, cwd: Path) -> subprocess.Popen[str]:
     return subprocess.Popen([sys.executable, "-m", "liftmj", *run.args], cwd=cwd,
                             env=_env(**run.env), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
 
 
 def run_all(runs: Mapping[str, Run], root: Path, *, at_once: int = 3) -> dict[str, Done]:
@@ -603,9 +610,12 @@ def _children(pid: int) -> list[int]:
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_during_the_solve_leaves_nothing(tmp_path: Path, signum: int) -> None:
     (tmp_path / "user.txt").write_text("mine\n")
-    # 2000 samples: a GA generation takes about 0.4 s here, and the GA runs at least 50 (its
-    # stall limit), far longer than the wait; the solve starts after the imports (about 2 s).
-    args = ("lift", "--generations", "400", "--population", "40", "--samples", "2000",
+    # The GA searches a coarse grid (20 intervals) whatever --samples is: 40 × 400 solved
+    # in 4.5 s here, about as long as the wait. 200 × 2000 runs the GA for about 20 s
+    # (1435 generations before it stalled), far longer than the wait; the solve starts after
+    # the imports (about 2 s). 400 samples keep population × samples within the smallest
+    # machine's evaluation budget (`check_budget`).
+    args = ("lift", "--generations", "2000", "--population", "200", "--samples", "400",
             "--no-video", "--no-plots", "--out", "res")
     proc = _popen(Run(args), tmp_path)
     time.sleep(5.0)

@@ -123,6 +123,74 @@ def test_continuous_error_falls_for_a_slow_lift(easy_task: Task, easy: Lift) -> 
     assert max(section["continuous"]["max_error_deg"].values()) < 1e-3
 
 
+def _rk4_window_by_window(problem: Problem, genes: np.ndarray, window_s: float | None
+                          ) -> np.ndarray:
+    """The continuous replay as its definition reads: classical RK4 one step at a time on
+    `mj_forward`, the plan's torques at each stage's time, restarted from the plan at the
+    start of every window (the reference)."""
+    model, planner = problem.body.model, problem.planner
+    steps = round(planner.duration_s / verify.TIMESTEP_S)
+    t = np.linspace(0.0, planner.duration_s, steps + 1)
+    h = planner.duration_s / steps
+    data = mujoco.MjData(model)
+    act = [model.actuator(j).id for j in planner.joints]
+
+    def accel(q: np.ndarray, v: np.ndarray, time_s: float) -> np.ndarray:
+        kin = planner.sample(genes, time_s=np.array([time_s]))
+        data.qpos[:], data.qvel[:], data.qacc[:] = (
+            lm.paper_to_qpos(kin.angle, planner.joints)[0], kin.velocity[0],
+            kin.acceleration[0])
+        mujoco.mj_inverse(model, data)
+        tau = data.qfrc_inverse.copy()
+        data.qpos[:], data.qvel[:] = q, v
+        data.ctrl[act] = tau
+        mujoco.mj_forward(model, data)
+        return data.qacc.copy()
+
+    restart = steps if window_s is None else round(window_s / h)
+    kin = planner.sample(genes, time_s=t[:1])
+    qpos = [lm.paper_to_qpos(kin.angle, planner.joints)[0]]
+    for k in range(steps):
+        if k % restart == 0:  # (the state reached at the window's end stays in qpos)
+            kin = planner.sample(genes, time_s=t[k:k + 1])
+            q, v = lm.paper_to_qpos(kin.angle, planner.joints)[0], kin.velocity[0]
+        k1q, k1v = v, accel(q, v, t[k])
+        k2q, k2v = v + 0.5 * h * k1v, accel(q + 0.5 * h * k1q, v + 0.5 * h * k1v,
+                                            t[k] + 0.5 * h)
+        k3q, k3v = v + 0.5 * h * k2v, accel(q + 0.5 * h * k2q, v + 0.5 * h * k2v,
+                                            t[k] + 0.5 * h)
+        k4q, k4v = v + h * k3v, accel(q + h * k3q, v + h * k3v, t[k + 1])
+        q = q + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        v = v + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        qpos.append(q)
+    return np.array(qpos)
+
+
+@pytest.mark.parametrize("window_s", [verify.WINDOW_S, 0.4, verify.TIMESTEP_S, 2.0, None])
+def test_continuous_replay_is_the_window_by_window_rk4(problem: Problem, hard: Lift,
+                                                      window_s: float | None) -> None:
+    """The windows, integrated side by side in one batch, are each window's own RK4 from
+    the plan (0.4 s does not divide the 1.5 s lift: the last window is shorter; one step a
+    window; a window longer than the lift: open loop). The reference samples the plan one
+    instant at a time, so they agree to rounding; over the whole lift open loop the chain's
+    instability amplifies that rounding."""
+    replay = verify.replay_continuous(problem.body.model, problem.planner, hard.run.genes,
+                                      window_s=window_s)
+    reference = _rk4_window_by_window(problem, hard.run.genes, window_s)
+    assert replay.qpos.shape == reference.shape
+    error = _max_error(replay)
+    assert error > 1e-11  # a real integration error (one step's: 1e-10), not the plan copied
+    open_loop = window_s is None or window_s >= hard.task.duration_s
+    tolerance = 1e-6 * error if open_loop else 1e-12
+    np.testing.assert_allclose(replay.qpos, reference, rtol=0.0, atol=tolerance)
+
+
+def test_only_a_discrete_replay_is_limited_to_strength(problem: Problem, hard: Lift) -> None:
+    continuous = verify.replay_continuous(problem.body.model, problem.planner, hard.run.genes)
+    with pytest.raises(ValueError, match="discrete replay"):
+        verify.limit_to_strength(problem.body.model, continuous, problem.body.strength)
+
+
 def _clipped_step_by_step(problem: Problem, genes: np.ndarray) -> tuple[np.ndarray, ...]:
     """The strength-limited replay as its definition reads: every step's torque clipped at
     the strength of the state the replay is in, one step at a time (the reference)."""

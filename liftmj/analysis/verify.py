@@ -12,8 +12,10 @@ driven open loop, and compare the simulated joint angles with the plan.
 2. Continuous (`continuous`): classical RK4 at the timestep on MuJoCo's forward dynamics
    (`mj_forward`), with the continuous-time torques of the plan evaluated at each RK4
    stage's time, restarted from the plan every `WINDOW_S`. Its error is the integrator's,
-   O(h⁴): it falls about 16× when h halves. The same replay over the whole lift without
-   restarts (`open_loop_*`) shows how the chain's instability amplifies that error.
+   O(h⁴): it falls about 16× when h halves. The windows are independent, so they are
+   integrated side by side (one batched forward pass of all of them per RK4 stage). The
+   same replay over the whole lift without restarts (`open_loop_*`) shows how the chain's
+   instability amplifies that error; the two share their stage torques.
 3. Strength-limited (`strength_limited`, optional): the discrete replay with each motor
    clipped to the subject's strength S(θ, θ̇) at the simulated state. If the lift needs
    more than the person has, the replay falls behind the plan.
@@ -26,11 +28,13 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import mujoco
 import numpy as np
+from mujoco import batch
 
 from liftmj._schema import OMIT_IF_NONE, Section
 from liftmj.body.dynamics import inverse_loop
@@ -69,13 +73,15 @@ class Replay:
 
     Attributes:
         name: `discrete`, `continuous`, `open_loop` or `strength_limited`.
-        joints: The model's joints (the columns of `qpos` and `ctrl`).
+        joints: The model's joints (the columns of `qpos`, `qvel` and `ctrl`).
         integrator: MuJoCo integrator name (or `RK4 (stage torques)`).
         timestep_s: Step size, s.
         time_s: (n+1,) times, s.
         qpos: (n+1, j) simulated joint angles (MuJoCo coordinates), rad.
         planned_qpos: (n+1, j) the plan at the same times, rad.
         ctrl: (n, j) motor torques applied over each step, N·m.
+        qvel: (n+1, j) simulated joint velocities, rad/s (as `qpos`: in a windowed replay
+            a restart's row holds the end of the window before).
     """
 
     name: str
@@ -86,6 +92,7 @@ class Replay:
     qpos: np.ndarray
     planned_qpos: np.ndarray
     ctrl: np.ndarray
+    qvel: np.ndarray
 
     @property
     def error_rad(self) -> np.ndarray:
@@ -263,26 +270,53 @@ def replay_discrete(
         genes: The lift's genes.
         timestep_s: Requested step (rounded to divide the duration).
         torque_scale: Multiply the torques (1; a wrong value makes the check fail).
-        strength: If given, clip each motor to ± the strength at the simulated state.
+        strength: If given, clip each motor to ± the strength at the simulated state (the
+            same as `limit_to_strength` of the replay without it).
     """
     t, q_plan, v, tau, h = discrete_torques(model, planner, genes, timestep_s=timestep_s)
     m = _stepping_model(model, h, mujoco.mjtIntegrator.mjINT_EULER)
-    act = _actuator_ids(m, planner.joints)
     ctrl = torque_scale * tau
-    qpos, qvel = _euler(m, act, q_plan[0], v[0], ctrl, clip_from=len(ctrl))
-    if strength is not None:
-        # The open-loop replay is the strength-limited one up to the first step whose torque
-        # exceeds the strength at its simulated state (strength evaluated for all steps in one
-        # call: elementwise, so the same numbers as one step at a time); from that step on,
-        # each torque is clipped at the strength of the state the clipped replay reached.
-        pos, neg = strength.both_directions(qpos_to_paper(qpos[:-1], planner.joints),
-                                            qvel[:-1])
-        over = np.flatnonzero(np.any((ctrl > pos) | (ctrl < -neg), axis=1))
-        if over.size:
-            qpos, qvel = _euler(m, act, q_plan[0], v[0], ctrl, clip_from=int(over[0]),
-                                strength=strength, joints=planner.joints)
-    name = "discrete" if strength is None else "strength_limited"
-    return Replay(name, planner.joints, "Euler", h, t, qpos, q_plan, ctrl)
+    qpos, qvel = _euler(m, _actuator_ids(m, planner.joints), q_plan[0], v[0], ctrl,
+                        clip_from=len(ctrl))
+    replay = Replay("discrete", planner.joints, "Euler", h, t, qpos, q_plan, ctrl, qvel)
+    return replay if strength is None else limit_to_strength(model, replay, strength)
+
+
+def limit_to_strength(model: mujoco.MjModel, discrete: Replay,
+                      strength: JointStrength) -> Replay:
+    """The strength-limited replay: `discrete`'s torques, each clipped at ± the strength at
+    the state the clipped replay is in.
+
+    It is `discrete` itself up to the first step whose torque exceeds the strength at its
+    state (strength evaluated for all steps in one call: elementwise, so the same numbers as
+    one step at a time); from that step on, each torque is clipped at the strength of the
+    state the clipped replay reached, one step at a time.
+
+    Args:
+        model: The model `discrete` was replayed on.
+        discrete: A `replay_discrete` replay (without `strength`).
+        strength: The subject's joint strength.
+
+    Returns:
+        The `strength_limited` replay: `discrete` with its states and the torques applied.
+
+    Raises:
+        ValueError: `discrete` is not a discrete replay.
+    """
+    if discrete.name != "discrete":
+        raise ValueError(f"limit_to_strength takes the discrete replay (replay_discrete), "
+                         f"not the {discrete.name!r} one")
+    joints = discrete.joints
+    m = _stepping_model(model, discrete.timestep_s, mujoco.mjtIntegrator.mjINT_EULER)
+    ctrl = discrete.ctrl.copy()
+    qpos, qvel = discrete.qpos, discrete.qvel
+    pos, neg = strength.both_directions(qpos_to_paper(qpos[:-1], joints), qvel[:-1])
+    over = np.flatnonzero(np.any((ctrl > pos) | (ctrl < -neg), axis=1))
+    if over.size:
+        qpos, qvel = _euler(m, _actuator_ids(m, joints), qpos[0], qvel[0], ctrl,
+                            clip_from=int(over[0]), strength=strength, joints=joints)
+    return dataclasses.replace(discrete, name="strength_limited", qpos=qpos, qvel=qvel,
+                               ctrl=ctrl)
 
 
 def _euler(m: mujoco.MjModel, act: np.ndarray, q0: np.ndarray, v0: np.ndarray,
@@ -308,11 +342,134 @@ def _euler(m: mujoco.MjModel, act: np.ndarray, q0: np.ndarray, v0: np.ndarray,
     return qpos, qvel
 
 
+@dataclasses.dataclass(frozen=True)
+class _Stages:
+    """The plan at the step times and the RK4 stage times of one step grid.
+
+    Attributes:
+        time_s: (n+1,) step times, s.
+        timestep_s: Their spacing, s.
+        qpos: (n, j) the planned angles at the start of each step (MuJoCo coordinates), rad.
+        qvel: (n, j) the planned velocities there, rad/s.
+        tau0: (n, j) the plan's continuous-time torques at the start of each step, N·m.
+        tau_mid: (n, j) at its middle, N·m.
+        tau1: (n, j) at its end, N·m.
+        planned_qpos: (n+1, j) the plan at the step times, rad.
+    """
+
+    time_s: np.ndarray
+    timestep_s: float
+    qpos: np.ndarray
+    qvel: np.ndarray
+    tau0: np.ndarray
+    tau_mid: np.ndarray
+    tau1: np.ndarray
+    planned_qpos: np.ndarray
+
+
+def _stages(model: mujoco.MjModel, planner: Planner, genes: np.ndarray,
+            timestep_s: float) -> _Stages:
+    """The plan sampled (and its torques by `mj_inverse`) at every step's start, middle and
+    end in one call: rows [0, n), [n, 2n) and [2n, 3n)."""
+    t, h = _grid(planner, timestep_s)
+    n = len(t) - 1
+    kin = planner.sample(genes, time_s=np.concatenate([t[:-1], t[:-1] + 0.5 * h, t[1:]]))
+    q = paper_to_qpos(kin.angle, planner.joints)
+    tau = inverse_loop(model, q, kin.velocity, kin.acceleration)
+    plan = paper_to_qpos(planner.sample(genes, time_s=t).angle, planner.joints)
+    return _Stages(t, h, q[:n], kin.velocity[:n], tau[:n], tau[n:2 * n], tau[2 * n:], plan)
+
+
+def _rk4(model: mujoco.MjModel, joints: tuple[str, ...], stages: _Stages,
+         stretch: int) -> tuple[np.ndarray, np.ndarray]:
+    """RK4 over stretches of `stretch` steps, each from the plan at its first step; the
+    stretches side by side, one `Batch.forward` of every unfinished one per RK4 stage.
+
+    Args:
+        model: The fixed-foot model with the five motors.
+        joints: Its joints (the columns of the stages' arrays).
+        stages: The plan and its torques on the step grid.
+        stretch: Steps per stretch (≥ 1; n or more: the whole lift in one).
+
+    Returns:
+        qpos (n+1, j) rad and qvel (n+1, j) rad/s: each stretch's states after each of its
+        steps, and the plan at step 0.
+    """
+    h = stages.timestep_s
+    n, j = stages.tau0.shape
+    stretch = min(stretch, n)
+    lanes = -(-n // stretch)
+    short = n - (lanes - 1) * stretch  # steps of the last stretch
+    names = ("qpos", "qvel", "ctrl", "qacc")
+    if lanes == 1:  # one MjData costs less per call than a batch of one
+        data = mujoco.MjData(model)
+        bound = [getattr(data, name)[None] for name in names]
+
+        def forward(live: int) -> None:
+            mujoco.mj_forward(model, data)
+    else:
+        # One thread: a 6 s lift has 24 stretches, whose forward pass a second thread would
+        # shorten by ~30 µs (75 → 43 µs measured), ~10 ms a replay; a batch worker has one
+        # CPU anyway.
+        sims = batch.Batch(model, lanes, nthread=1)
+        bound = [sims.bind(name) for name in names]
+
+        def forward(live: int) -> None:
+            sims.forward(None if live == lanes else np.arange(live))
+    qpos_in, qvel_in, ctrl_in, qacc_out = bound
+    act = _actuator_ids(model, joints)
+    # Per lane and step: the torques at the step's three stage times, (lanes, stretch, 3, j)
+    # (past the end of the last stretch: repeats, never used).
+    step = np.minimum(np.arange(lanes * stretch), n - 1).reshape(lanes, stretch)
+    tau = np.stack([stages.tau0, stages.tau_mid, stages.tau1], axis=1)[step]
+    # The state y = [q, v] (lanes, 2j), so that each RK4 stage is one array expression.
+    y = np.concatenate([stages.qpos[::stretch], stages.qvel[::stretch]], axis=1)
+    out = np.empty((lanes, stretch, 2 * j))
+
+    def rate(y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """dy/dt = [v, q̈(q, v, u)] of each live lane."""
+        live = len(y)
+        qpos_in[:live], qvel_in[:live] = y[:, :j], y[:, j:]
+        ctrl_in[:live, act] = u
+        forward(live)
+        dy = np.empty_like(y)
+        dy[:, :j], dy[:, j:] = y[:, j:], qacc_out[:live]
+        return dy
+
+    for k in range(stretch):
+        if k == short:
+            y = y[:-1]  # the last stretch is done
+        u = tau[:len(y), k]
+        k1 = rate(y, u[:, 0])
+        k2 = rate(y + 0.5 * h * k1, u[:, 1])
+        k3 = rate(y + 0.5 * h * k2, u[:, 1])
+        k4 = rate(y + h * k3, u[:, 2])
+        y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        out[:len(y), k] = y
+    states = np.concatenate([np.concatenate([stages.qpos[:1], stages.qvel[:1]], axis=1),
+                             out.reshape(-1, 2 * j)[:n]])
+    return states[:, :j], states[:, j:]
+
+
+def _continuous(model: mujoco.MjModel, joints: tuple[str, ...], stages: _Stages,
+                window_s: float | None) -> Replay:
+    """The RK4 replay restarted from the plan every window_s (None: never)."""
+    n = len(stages.tau0)
+    restart = n if window_s is None else max(1, round(window_s / stages.timestep_s))
+    qpos, qvel = _rk4(model, joints, stages, restart)
+    name = "open_loop" if window_s is None else "continuous"
+    return Replay(name, joints, "RK4 (stage torques)", stages.timestep_s, stages.time_s, qpos,
+                  stages.planned_qpos, stages.tau0, qvel)
+
+
 def replay_continuous(
     model: mujoco.MjModel, planner: Planner, genes: np.ndarray, *,
     timestep_s: float = TIMESTEP_S, window_s: float | None = WINDOW_S,
 ) -> Replay:
     """Classical RK4 on `mj_forward` with the plan's continuous torques at each stage.
+
+    The windows are independent (each starts from the plan), so they are integrated side by
+    side, one batched forward pass of all of them per RK4 stage.
 
     Args:
         model: The fixed-foot model with the five motors.
@@ -323,41 +480,8 @@ def replay_continuous(
             error measures the integration over one window rather than the open-loop
             instability over the whole lift; None replays the whole lift open loop.
     """
-    t, h = _grid(planner, timestep_s)
-    stage_t = np.concatenate([t[:-1], t[:-1] + 0.5 * h, t[1:]])
-    kin = planner.sample(genes, time_s=stage_t)
-    m = copy.copy(model)
-    data = mujoco.MjData(m)
-    act = _actuator_ids(m, planner.joints)
-    q_all = paper_to_qpos(kin.angle, planner.joints)
-    tau = inverse_loop(m, q_all, kin.velocity, kin.acceleration)
-    n = len(t) - 1
-    tau0, tau_mid, tau1 = tau[:n], tau[n:2 * n], tau[2 * n:]
-
-    def accel(q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
-        data.qpos[:], data.qvel[:] = q, v
-        data.ctrl[act] = u
-        mujoco.mj_forward(m, data)
-        return data.qacc.copy()
-
-    q = q_all[0].copy()
-    v = kin.velocity[0].copy()
-    qpos = np.empty((n + 1, len(planner.joints)))
-    qpos[0] = q
-    restart = n + 1 if window_s is None else max(1, round(window_s / h))
-    for k in range(n):
-        if k % restart == 0:
-            q, v = q_all[k].copy(), kin.velocity[k].copy()
-        k1q, k1v = v, accel(q, v, tau0[k])
-        k2q, k2v = v + 0.5 * h * k1v, accel(q + 0.5 * h * k1q, v + 0.5 * h * k1v, tau_mid[k])
-        k3q, k3v = v + 0.5 * h * k2v, accel(q + 0.5 * h * k2q, v + 0.5 * h * k2v, tau_mid[k])
-        k4q, k4v = v + h * k3v, accel(q + h * k3q, v + h * k3v, tau1[k])
-        q = q + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
-        v = v + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        qpos[k + 1] = q
-    plan = paper_to_qpos(planner.sample(genes, time_s=t).angle, planner.joints)
-    name = "open_loop" if window_s is None else "continuous"
-    return Replay(name, planner.joints, "RK4 (stage torques)", h, t, qpos, plan, tau0)
+    return _continuous(model, planner.joints, _stages(model, planner, genes, timestep_s),
+                       window_s)
 
 
 def check_saved(model: mujoco.MjModel, npz: Any, report: Evaluation) -> SavedFilesCheck:
@@ -404,16 +528,18 @@ def verify(
     Returns:
         The `verification` section and the replays by name.
     """
+    # The two RK4 replays share their stage torques; the strength-limited replay starts
+    # from the discrete one (the same torques, unclipped up to the first excess).
+    stages = functools.cache(lambda: _stages(model, planner, genes, timestep_s))
+    replays: dict[str, Replay] = {}
     runs: dict[str, Callable[[], Replay]] = {
         "discrete": lambda: replay_discrete(model, planner, genes, timestep_s=timestep_s),
-        "continuous": lambda: replay_continuous(model, planner, genes, timestep_s=timestep_s),
-        "open_loop": lambda: replay_continuous(model, planner, genes, timestep_s=timestep_s,
-                                               window_s=None),
+        "continuous": lambda: _continuous(model, planner.joints, stages(), WINDOW_S),
+        "open_loop": lambda: _continuous(model, planner.joints, stages(), None),
     }
-    if strength is not None:
-        runs["strength_limited"] = lambda: replay_discrete(
-            model, planner, genes, timestep_s=timestep_s, strength=strength)
-    replays: dict[str, Replay] = {}
+    if strength is not None:  # after "discrete" (dicts keep their order)
+        runs["strength_limited"] = lambda: limit_to_strength(model, replays["discrete"],
+                                                             strength)
     report(progress, "verify", 0, len(runs), unit="replay", note="forward replays")
     for name, run in runs.items():
         replays[name] = run()
