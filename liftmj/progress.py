@@ -17,6 +17,8 @@ phase starts a new one. The phases, in the order a lift goes through them:
 - ``polish``: the GA's local polish of its best; J is the best found, same level.
 - ``level i/n``: a finer basis or grid (`liftmj.optimise.solve.stages`), polished by least
   squares; J on that level's samples.
+- ``finish``: the quasi-Newton finish of the last level (`GAConfig.finish_iterations`, when
+  set); J on the task's samples.
 - ``continuation i``: a round of raised penalty weights (`note` says which); J under the
   raised weights.
 - ``solved``: one step with the final J, at the task's samples and weights: the J that

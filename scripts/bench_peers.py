@@ -5,8 +5,9 @@ The problem: the sample task (1.5 s, its start and end angles, zero end speeds),
 (`GAConfig.default()`; bases of more than 4 genes per joint coarse to fine: the GA on 4 or
 fewer per joint, then least squares with the cost's Jacobian on each finer level) in each
 basis: `poly` of 2–8 genes per joint and `bspline` of 8–32, each with end accelerations fixed
-(the paper) and free. A bspline task samples its cost at 4 instants per gene and joint
-(at least the default 60 intervals). Moco solves it by direct collocation (CasADi + IPOPT,
+(the paper) and free; the richest free bases again with the quasi-Newton finish of their last
+level (`GAConfig.finish_iterations`). A bspline task samples its cost at 4 instants per gene
+and joint (at least the default 60 intervals). Moco solves it by direct collocation (CasADi + IPOPT,
 Hermite-Simpson) on the equivalent OpenSim model (`liftmj.io.opensim_model.build`: same
 masses, centres of mass, inertias; pin joints; CoordinateActuators of optimal force 1, so
 each control is a joint moment in N·m), with MocoControlGoal (∫ Σ u² dt), the same duration,
@@ -40,6 +41,7 @@ from liftmj.body import Body
 from liftmj.body import mjcf as lmodel
 from liftmj.io import interchange, opensim_model, osim_xml
 from liftmj.motion.trajectory import Samples
+from liftmj.optimise.ga import GAConfig
 from liftmj.optimise.solve import report_problem, solve
 from liftmj.records import Evaluation
 from liftmj.task import JOINTS, Task
@@ -47,6 +49,10 @@ from liftmj.task import JOINTS, Task
 #: Genes per joint of each family in the benchmark.
 POLY_SIZES = (2, 4, 6, 8)
 BSPLINE_SIZES = (8, 16, 24, 32)
+#: The richest bases (free end accelerations) again with the quasi-Newton finish of their
+#: last level (`GAConfig.finish_iterations`), at these iteration budgets.
+FINISH_SIZES = (24, 32)
+FINISH_ITERATIONS = (200, 400)
 
 
 def basis_name(task: Task) -> str:
@@ -72,10 +78,17 @@ def tasks() -> list[Task]:
             for n in sizes]
 
 
-def liftmj_entry(task: Task, seed: int) -> dict[str, Any]:
-    """liftmj's solve of one basis, J on the report grid."""
-    result = solve(task, seed=seed)
-    return entry("liftmj", basis_name(task), result.run.wall_s, result.report,
+def finished() -> list[tuple[Task, int]]:
+    """The runs with the finish: (task, iterations)."""
+    return [(basis_task("moment", "bspline", n, True), iterations) for n in FINISH_SIZES
+            for iterations in FINISH_ITERATIONS]
+
+
+def liftmj_entry(task: Task, seed: int, finish: int | None = None) -> dict[str, Any]:
+    """liftmj's solve of one basis (with `finish` L-BFGS-B iterations), J on the report grid."""
+    result = solve(task, seed=seed, ga_config=GAConfig.default(finish_iterations=finish))
+    name = basis_name(task) + ("" if finish is None else f" + finish {finish}")
+    return entry("liftmj", name, result.run.wall_s, result.report,
                  evaluations=result.run.evaluations, samples=task.samples,
                  levels=[level.basis_size for level in result.run.levels])
 
@@ -182,12 +195,12 @@ def print_table(rows: list[dict[str, Any]]) -> None:
     """Side-by-side table; J also relative to Moco's."""
     moco = next((r["J"] for r in rows if r["solver"] == "moco"), None)
     head = "".join(f"{j[:5]:>7}" for j in JOINTS)
-    print(f"\n{'solver':<8}{'basis':<26}{'wall s':>8}{'J':>11}{'J/Moco':>8}  peak |M| N·m:"
+    print(f"\n{'solver':<8}{'basis':<36}{'wall s':>8}{'J':>11}{'J/Moco':>8}  peak |M| N·m:"
           f"{head}")
     for r in rows:
         ratio = f"{r['J'] / moco:8.3f}" if moco else f"{'':>8}"
         peaks = "".join(f"{r['peak_moment_Nm'][j]:7.1f}" for j in JOINTS)
-        print(f"{r['solver']:<8}{r['basis'][:25]:<26}{r['wall_s']:8.2f}{r['J']:11.5g}{ratio}"
+        print(f"{r['solver']:<8}{r['basis'][:35]:<36}{r['wall_s']:8.2f}{r['J']:11.5g}{ratio}"
               f"{'':>14}{peaks}")
     if moco:
         extra = next(r for r in rows if r["solver"] == "moco")
@@ -208,8 +221,8 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     base = moment_task()
     rows: list[dict[str, Any]] = []
-    for task in tasks():
-        rows.append(liftmj_entry(task, args.seed))
+    for task, finish in [(task, None) for task in tasks()] + finished():
+        rows.append(liftmj_entry(task, args.seed, finish))
         print(f"  {rows[-1]['basis']}: J {rows[-1]['J']:.6g}, {rows[-1]['wall_s']:.2f} s",
               flush=True)
     if not args.no_moco:

@@ -23,6 +23,7 @@ from liftmj.optimise.ga import (
     encode,
     least_squares,
     minimize,
+    quasi_newton,
 )
 from liftmj.optimise.ga.loop import PLAIN_COST_POLISH_EVALUATIONS
 
@@ -34,6 +35,8 @@ POLISH_F_TOL = 1e-10  # sphere after a Powell polish of the GA's best
 LSQ_X_TOL = 1e-6  # Rosenbrock after the least-squares polish: every coordinate this close
 LSQ_F_TOL = 1e-10  # ... and J within this of the (hand-computed) box minimum
 ROSENBROCK_JACOBIAN_ROWS = 7  # what one Jacobian "costs" in the test problem (any number)
+QN_X_TOL = 1e-5  # Rosenbrock after the quasi-Newton finish: every coordinate this close
+QN_F_TOL = 1e-9  # ... and J within this of the box minimum
 
 SPHERE_BOUNDS_10 = np.tile([-5.12, 5.12], (10, 1))
 
@@ -387,6 +390,8 @@ def test_the_default_config_of_a_plain_cost_polishes_by_l_bfgs_b():
         ("target", float("nan")),
         ("polish", "bfgs"),
         ("polish_evaluations", 0),
+        ("finish_iterations", 0),
+        ("finish_iterations", 2.5),
     ],
 )
 def test_invalid_config_raises_naming_field(field, value):
@@ -394,6 +399,16 @@ def test_invalid_config_raises_naming_field(field, value):
         GAConfig.default(**{field: value})
     assert "\n" not in str(info.value)
     assert "expected" in str(info.value)
+
+
+def test_finish_iterations_are_in_the_saved_settings_only_when_set():
+    from liftmj._schema import from_dict, to_dict
+
+    plain, finished = GAConfig.default(), GAConfig.default(finish_iterations=30)
+    assert "finish_iterations" not in to_dict(plain)  # settings saved before it read back
+    assert to_dict(finished)["finish_iterations"] == 30
+    for cfg in (plain, finished):
+        assert from_dict(GAConfig, to_dict(cfg), "settings") == cfg
 
 
 def test_config_is_frozen_and_replace_validates():
@@ -511,6 +526,34 @@ def test_least_squares_reaches_the_box_minimum(pairs: int, inside: bool):
     assert f == pytest.approx(float(np.sum(cost._r(x) ** 2)), rel=1e-12, abs=1e-300)
     assert np.all((bounds[:, 0] <= x) & (x <= bounds[:, 1]))
     assert cost.jacobians >= 2
+
+
+@pytest.mark.parametrize("pairs", [1, 3])
+@pytest.mark.parametrize("inside", [True, False])
+def test_quasi_newton_reaches_the_box_minimum(pairs: int, inside: bool):
+    if inside:
+        bounds = np.tile([-2.0, 2.0], (2 * pairs, 1))
+        x_star, f_star = np.ones(2 * pairs), 0.0
+    else:
+        bounds, x_star, f_star = rosenbrock_box(pairs)
+    cost = Rosenbrock(2 * pairs)
+    x, f, used = quasi_newton(cost, rosenbrock_start(bounds), bounds, iterations=500)
+    # Every evaluation is a residual row plus a Jacobian, all counted.
+    assert used == cost.rows == cost.jacobians * (1 + ROSENBROCK_JACOBIAN_ROWS)
+    np.testing.assert_allclose(x, x_star, rtol=0, atol=QN_X_TOL)
+    assert f == pytest.approx(f_star, abs=QN_F_TOL)
+    assert f == pytest.approx(float(np.sum(cost._r(x) ** 2)), rel=1e-12, abs=1e-300)
+    assert np.all((bounds[:, 0] <= x) & (x <= bounds[:, 1]))
+
+
+def test_quasi_newton_keeps_the_start_when_it_cannot_improve():
+    bounds, _, _ = rosenbrock_box(3)
+    x0 = rosenbrock_start(bounds)
+    f0 = float(np.sum(Rosenbrock(6)._r(x0) ** 2))
+    cost = Rosenbrock(6, jacobian_sign=-1.0)  # an uphill gradient: every step is worse
+    x, f, used = quasi_newton(cost, x0, bounds, iterations=50, f0=f0)
+    assert cost.jacobians > 0 and used == cost.rows
+    assert x.tobytes() == x0.tobytes() and f == f0
 
 
 def test_least_squares_holds_genes_with_equal_bounds():

@@ -27,7 +27,7 @@ from liftmj.optimise.solve import (
 )
 from liftmj.progress import Step
 from liftmj.records import Level, Lift
-from liftmj.task import Task
+from liftmj.task import Penalties, Task
 
 #: A small GA budget: the whole module runs in about a second.
 TINY = ga.GAConfig.default().replace(population=12, generations=4, polish=None)
@@ -256,6 +256,33 @@ def test_coarse_to_fine_levels_are_consistent(fine: Lift) -> None:
     assert sum(level.wall_s for level in fine.run.levels) <= fine.run.wall_s
     # The least-squares level improves on the coarse GA optimum (here by about 10 %).
     assert base[-1].J < base[0].J
+
+
+def test_the_finish_continues_the_last_level() -> None:
+    """The pure-moment problem (the effort only, joint ranges): the quasi-Newton finish
+    starts from the last level's least-squares optimum and keeps it unless it finds
+    better; it is counted in that level, reports as phase ``finish`` and is in the
+    summary and the settings."""
+    task = Task.sample().replace(
+        objective="moment", penalties=Penalties(strength=0.0, balance=0.0, penetration=0.0,
+                                                floor=0.0),
+        basis="bspline", basis_size=8, free_end_acceleration=True)
+    plain = solve(task, seed=0, ga_config=SHORT)
+    steps: list[Step] = []
+    done = solve(task, seed=0, ga_config=SHORT.replace(finish_iterations=30),
+                 progress=steps.append)
+    before, after = _base_levels(plain), _base_levels(done)
+    assert [(lv.J, lv.evaluations) for lv in after[:-1]] == [
+        (lv.J, lv.evaluations) for lv in before[:-1]]  # the same solve up to the finish
+    assert after[-1].J <= before[-1].J
+    assert after[-1].evaluations > before[-1].evaluations
+    finish = [s for s in steps if s.phase == "finish"]
+    assert finish and finish[-1].J == after[-1].J
+    assert finish[-1].done == after[-1].evaluations - before[-1].evaluations
+    assert sum(level.evaluations for level in done.run.levels) == done.run.evaluations
+    cost = Problem(task).cost(done.run.genes)
+    assert cost == pytest.approx(done.J, rel=SAME_COST_RTOL)
+    assert done.run.config.finish_iterations == 30
 
 
 @pytest.mark.parametrize("which", ["fine", "poly7"])

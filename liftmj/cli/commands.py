@@ -68,7 +68,8 @@ def _given(args: argparse.Namespace) -> bool:
 def _ga_config(args: argparse.Namespace) -> Any:
     from liftmj.optimise.ga import GAConfig
 
-    changes: dict[str, Any] = {k: getattr(args, k) for k in ("generations", "population")
+    changes: dict[str, Any] = {k: getattr(args, k)
+                               for k in ("generations", "population", "finish_iterations")
                                if getattr(args, k) is not None}
     if args.polish_evaluations is not None:
         if args.polish_evaluations < 0:

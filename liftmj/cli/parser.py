@@ -164,6 +164,10 @@ def _add_run_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--polish-evaluations", type=int, metavar="N",
                    help="cost evaluations of the local polish after the GA (0: none; default "
                         f"{ga.polish_evaluations})")
+    g.add_argument("--finish-iterations", type=_positive_int, metavar="N",
+                   help="finish the last level with up to N L-BFGS-B iterations on the "
+                        "cost's gradient (default none; for a rich basis on the pure-moment "
+                        "objective, where least squares stops early)")
     g.add_argument("--no-video", action="store_true", help="skip lift.mp4 and stroboscope.png")
     g.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     g.add_argument("--fps", type=_positive_int, default=30,

@@ -12,7 +12,9 @@ task's basis size, starts from the previous motion fitted onto it and is polishe
 trust-region least squares with the cost's own Jacobian (`Problem.jacobian`). The GA only
 has to find the optimum's basin, so it searches a coarse time grid (GA_SAMPLES intervals,
 a third of the default's states); when its basis is the task's, a least-squares level on the
-task's grid follows (`stages`).
+task's grid follows (`stages`). With `GAConfig.finish_iterations` set, L-BFGS-B on the
+cost's gradient finishes the last level (`ga.quasi_newton`): least squares stops early on a
+cost whose residuals stay large at the optimum, such as the pure-moment objective.
 
 The penalties are soft: under a heavy load the optimum can buy effort with a box a couple of
 centimetres inside the thighs, or with a peak 2 % above the subject's strength that a
@@ -234,7 +236,8 @@ def solve(
         ga_config: GA settings of the first level (default `GAConfig.default()`).
         progress: Called with a `liftmj.progress.Step` after every GA generation (phase
             ``GA``), every evaluation of the GA's polish (``polish``), of each finer level
-            (``level i/n``) and of each continuation round (``continuation i``), and once
+            (``level i/n``), of the finish (``finish``, `GAConfig.finish_iterations`) and of
+            each continuation round (``continuation i``), and once
             with the final J (``solved``). Each phase's J is on its own level's basis,
             samples and weights; only ``solved`` gives the lift's J.
         nthread: Threads of the batched dynamics (default the CPUs this process may use;
@@ -289,6 +292,14 @@ def solve(
                           evaluations=problem.evaluations, wall_s=time.perf_counter() - clock))
     assert genes is not None
     final = problems[-1]  # the task's own problem: the last level is the task's basis and grid
+    if config.finish_iterations is not None:  # part of the last level
+        clock = time.perf_counter()
+        genes, j, _ = ga.quasi_newton(
+            final, genes, final.bounds, iterations=config.finish_iterations, f0=j,
+            progress=counter(progress, "finish", unit="evaluation",
+                             note=f"L-BFGS-B, basis {task.basis_size}"))
+        done[-1] = dataclasses.replace(done[-1], J=j, evaluations=final.evaluations,
+                                       wall_s=done[-1].wall_s + time.perf_counter() - clock)
     report = report_problem(task, body=final.body, nthread=nthread)
     evaluation = None  # the report grid's, when the continuation has it already
     if config.polish is not None:

@@ -108,8 +108,10 @@ def table(data: ResultsFile, *, wall_s: float | None = None) -> str:
               "least squares at "
               + ", ".join(f"basis {lv.basis_size}{_grid(lv)}" for lv in base[1:]) + ")"
               ) if len(base) > 1 else ""
-    more = (f", then {rounds} penalty-continuation round{'s' * (rounds > 1)}"
-            if rounds else "")
+    finish = opt.settings.finish_iterations if opt.settings is not None else None
+    more = (f", finished by at most {finish} L-BFGS-B iterations" if finish else "")
+    more += (f", then {rounds} penalty-continuation round{'s' * (rounds > 1)}"
+             if rounds else "")
     rows.append(f"optimiser: J = {data.J:.5g}; {opt.generations} generations{levels}{more}, "
                 f"{opt.evaluations} evaluations, {opt.wall_s:.2f} s"
                 + (f"; total {wall_s:.1f} s" if wall_s else ""))

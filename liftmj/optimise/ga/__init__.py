@@ -47,12 +47,12 @@ from liftmj.optimise.ga.config import GAConfig
 
 if TYPE_CHECKING:  # the lazy names, for type checkers
     from liftmj.optimise.ga.loop import GAResult, Generation, StopReason, minimize
-    from liftmj.optimise.ga.polish import LeastSquaresCost, least_squares
+    from liftmj.optimise.ga.polish import LeastSquaresCost, least_squares, quasi_newton
 
 #: Names imported on first use: the loop and the polishes import scipy, which the command
 #: line's parser (it shows `GAConfig.default()` in --help) should not pay for.
 _LAZY = {"GAResult": "loop", "Generation": "loop", "StopReason": "loop", "minimize": "loop",
-         "LeastSquaresCost": "polish", "least_squares": "polish"}
+         "LeastSquaresCost": "polish", "least_squares": "polish", "quasi_newton": "polish"}
 
 
 def __getattr__(name: str) -> Any:
@@ -65,5 +65,5 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "GAConfig", "GAResult", "Generation", "LeastSquaresCost", "StopReason", "decode", "encode",
-    "least_squares", "minimize",
+    "least_squares", "minimize", "quasi_newton",
 ]

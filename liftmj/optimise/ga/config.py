@@ -97,6 +97,13 @@ class GAConfig:
             best.
         polish_evaluations: Hard cap on cost evaluations (rows) spent by the polish (>= 1);
             the ``"l-bfgs-b"`` polish stops before a call that would exceed it.
+        finish_iterations: After the last least-squares level of a solve (`liftmj.solve`),
+            up to this many L-BFGS-B iterations (>= 1) on the cost with its exact
+            Gauss-Newton gradient 2 Jᵀr (`liftmj.ga.polish.quasi_newton`); None (default):
+            none. Trust-region least squares models the cost by its residuals' first
+            derivatives only, so on a cost whose residuals stay large at the optimum (the
+            pure-moment objective) it stops early, well above the optimum; the
+            quasi-Newton finish learns the curvature it misses. A least-squares cost only.
     """
 
     population: int = 40
@@ -123,6 +130,10 @@ class GAConfig:
     target: float | None = None
     polish: str | None = None
     polish_evaluations: int = 200
+    # Left out of results.json when None, so that results written before it read back
+    # (`liftmj._schema.OMIT_IF_NONE`, spelt out: the GA imports nothing of the records).
+    finish_iterations: int | None = dataclasses.field(default=None,
+                                                      metadata={"omit_if_none": True})
 
     def __post_init__(self) -> None:
         """Validate every field; raise a one-line ValueError naming the offending field."""
@@ -199,6 +210,11 @@ class GAConfig:
                 or not 1 <= self.polish_evaluations <= MAX_POLISH_EVALUATIONS):
             raise _bad("polish_evaluations", self.polish_evaluations,
                        f"integer in [1, {MAX_POLISH_EVALUATIONS}]")
+        if self.finish_iterations is not None and (
+                not is_int(self.finish_iterations)
+                or not 1 <= self.finish_iterations <= MAX_GENERATIONS):
+            raise _bad("finish_iterations", self.finish_iterations,
+                       f"None or an integer in [1, {MAX_GENERATIONS}]")
 
     # -- presets -------------------------------------------------------------------------------
 

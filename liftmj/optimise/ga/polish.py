@@ -1,7 +1,8 @@
 """Local polish of the GA's best inside the bounds: `scipy.optimize.minimize` (Nelder-Mead or
 Powell on single rows, or L-BFGS-B with batched central-difference gradients), or bounded
 trust-region least squares (`scipy.optimize.least_squares`) on a cost that offers its
-residuals and their Jacobian."""
+residuals and their Jacobian; and the quasi-Newton finish of such a cost (`quasi_newton`:
+L-BFGS-B on its gradient 2 Jᵀr)."""
 
 from __future__ import annotations
 
@@ -246,4 +247,55 @@ def least_squares(
             optimize.least_squares(fun, inner, jac=jac, bounds=(lo[free], hi[free]),
                                    method="trf", x_scale="jac", ftol=tolerance,
                                    xtol=tolerance, gtol=tolerance, max_nfev=max_evaluations)
+    return state.x, state.f, state.n
+
+
+@single_threaded_blas()
+def quasi_newton(
+    cost: LeastSquaresCost,
+    x0: np.ndarray,
+    bounds: np.ndarray,
+    *,
+    iterations: int,
+    f0: float = np.inf,
+    progress: PolishProgress | None = None,
+) -> tuple[np.ndarray, float, int]:
+    """Bounded L-BFGS-B on a sum of squares Σ r², its gradient 2 Jᵀr from the cost's Jacobian.
+
+    Each function-and-gradient evaluation costs one residual row plus `cost.jacobian_rows`.
+    A point with a non-finite residual is infeasible for the line search (f = inf).
+
+    Args:
+        cost: The cost, with residuals and Jacobian.
+        x0: (d,) start, clipped to the bounds.
+        bounds: (d, 2) box.
+        iterations: Most L-BFGS-B iterations (>= 1); it stops sooner when converged.
+        f0: Cost at x0 if known (the result is x0 unless something better is found).
+        progress: Called after every evaluation as progress(evaluations used, best cost).
+
+    Returns:
+        (best x, its cost Σ r², evaluations used).
+    """
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    x0 = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    state = _PolishState(n=0, x=x0.copy(), f=f0)
+
+    def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
+        z = np.clip(np.asarray(z, dtype=float), lo, hi)
+        r = np.asarray(cost.residuals(z), dtype=float)
+        state.n += 1
+        if not np.all(np.isfinite(r)):
+            state.tell(progress)
+            return np.inf, np.zeros_like(z)
+        f = float(r @ r)
+        grad = 2.0 * (np.asarray(cost.jacobian(z), dtype=float).T @ r)
+        state.n += cost.jacobian_rows
+        if f < state.f:
+            state.x, state.f = z.copy(), f
+        state.tell(progress)
+        return f, grad
+
+    optimize.minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=optimize.Bounds(lo, hi),
+                      options={"maxiter": iterations, "maxfun": 2 * iterations,
+                               "ftol": 1e-15, "gtol": 1e-12})
     return state.x, state.f, state.n
