@@ -155,8 +155,9 @@ class Level:
 
     Attributes:
         basis_size: Genes per joint at this level.
-        J: Cost after the level, on its own samples.
-        evaluations: Cost evaluations (rows) the level used.
+        J: Cost after the level, on its own samples (the last coarse-to-fine level's after
+            the finish, `GAConfig.finish_iterations`, when there is one).
+        evaluations: Cost evaluations (rows) the level used (the finish's included).
         wall_s: Wall time of the level, s.
         penalty_scale: The factor on the task's range, balance, penetration and floor penalty
             weights at this level (1; above 1 in a penalty-continuation round, where J is

@@ -506,15 +506,20 @@ def test_rosenbrock_test_problem_is_consistent():
     assert cost(x_star[None])[0] == pytest.approx(f_star, abs=1e-15)
 
 
+def box_problem(pairs: int, inside: bool) -> tuple[np.ndarray, np.ndarray, float]:
+    """Bounds, minimiser and minimum: a box holding Rosenbrock's minimum (1, …, 1), J = 0,
+    or `rosenbrock_box`'s, where some bound binds."""
+    if inside:
+        return np.tile([-2.0, 2.0], (2 * pairs, 1)), np.ones(2 * pairs), 0.0
+    bounds, x_star, f_star = rosenbrock_box(pairs)
+    assert f_star > 0.0  # some bound binds
+    return bounds, x_star, f_star
+
+
 @pytest.mark.parametrize("pairs", [1, 3, 5])
 @pytest.mark.parametrize("inside", [True, False])
 def test_least_squares_reaches_the_box_minimum(pairs: int, inside: bool):
-    if inside:
-        bounds = np.tile([-2.0, 2.0], (2 * pairs, 1))
-        x_star, f_star = np.ones(2 * pairs), 0.0
-    else:
-        bounds, x_star, f_star = rosenbrock_box(pairs)
-        assert f_star > 0.0  # some bound binds
+    bounds, x_star, f_star = box_problem(pairs, inside)
     cost = Rosenbrock(2 * pairs)
     x0 = rosenbrock_start(bounds)
     f0 = float(np.sum(cost._r(x0) ** 2))
@@ -531,11 +536,7 @@ def test_least_squares_reaches_the_box_minimum(pairs: int, inside: bool):
 @pytest.mark.parametrize("pairs", [1, 3])
 @pytest.mark.parametrize("inside", [True, False])
 def test_quasi_newton_reaches_the_box_minimum(pairs: int, inside: bool):
-    if inside:
-        bounds = np.tile([-2.0, 2.0], (2 * pairs, 1))
-        x_star, f_star = np.ones(2 * pairs), 0.0
-    else:
-        bounds, x_star, f_star = rosenbrock_box(pairs)
+    bounds, x_star, f_star = box_problem(pairs, inside)
     cost = Rosenbrock(2 * pairs)
     x, f, used = quasi_newton(cost, rosenbrock_start(bounds), bounds, iterations=500)
     # Every evaluation is a residual row plus a Jacobian, all counted.

@@ -260,9 +260,10 @@ def test_coarse_to_fine_levels_are_consistent(fine: Lift) -> None:
 
 def test_the_finish_continues_the_last_level() -> None:
     """The pure-moment problem (the effort only, joint ranges): the quasi-Newton finish
-    starts from the last level's least-squares optimum and keeps it unless it finds
-    better; it is counted in that level, reports as phase ``finish`` and is in the
-    summary and the settings."""
+    starts from the last level's least-squares optimum and lowers it (here a little:
+    trust-region least squares nearly converged at this small basis); it is counted in
+    that level, reports as phase ``finish`` and is in the settings. A raw GA (no polish,
+    the task's basis) is the lift as it is: no finish."""
     task = Task.sample().replace(
         objective="moment", penalties=Penalties(strength=0.0, balance=0.0, penetration=0.0,
                                                 floor=0.0),
@@ -274,7 +275,10 @@ def test_the_finish_continues_the_last_level() -> None:
     before, after = _base_levels(plain), _base_levels(done)
     assert [(lv.J, lv.evaluations) for lv in after[:-1]] == [
         (lv.J, lv.evaluations) for lv in before[:-1]]  # the same solve up to the finish
-    assert after[-1].J <= before[-1].J
+    assert after[-1].J < before[-1].J
+    assert len(after) == len(done.run.levels)  # no continuation round: the finish is the lift
+    j_lift = done.J
+    assert j_lift == pytest.approx(after[-1].J, rel=SAME_COST_RTOL)
     assert after[-1].evaluations > before[-1].evaluations
     finish = [s for s in steps if s.phase == "finish"]
     assert finish and finish[-1].J == after[-1].J
@@ -283,6 +287,11 @@ def test_the_finish_continues_the_last_level() -> None:
     cost = Problem(task).cost(done.run.genes)
     assert cost == pytest.approx(done.J, rel=SAME_COST_RTOL)
     assert done.run.config.finish_iterations == 30
+    raw = TINY.replace(finish_iterations=30)
+    steps.clear()
+    lift = solve(task.replace(basis="poly", basis_size=2), seed=0, ga_config=raw,
+                 progress=steps.append)
+    assert len(lift.run.levels) == 1 and "finish" not in {s.phase for s in steps}
 
 
 @pytest.mark.parametrize("which", ["fine", "poly7"])

@@ -292,7 +292,8 @@ def solve(
                           evaluations=problem.evaluations, wall_s=time.perf_counter() - clock))
     assert genes is not None
     final = problems[-1]  # the task's own problem: the last level is the task's basis and grid
-    if config.finish_iterations is not None:  # part of the last level
+    raw = config.polish is None and len(plan) == 1  # the raw GA's result is the lift
+    if config.finish_iterations is not None and not raw:  # part of the last level
         clock = time.perf_counter()
         genes, j, _ = ga.quasi_newton(
             final, genes, final.bounds, iterations=config.finish_iterations, f0=j,

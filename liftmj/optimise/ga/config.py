@@ -13,8 +13,9 @@ import numpy as np
 from liftmj._check import InputError, fail
 
 MAX_BITS = 32
-#: Largest population, generation budget and polish budget: far above any useful setting
-#: (the default is 40 x 60 and 170), low enough that a typing slip is refused, not run.
+#: Largest population, generation budget (also the finish's iterations) and polish budget:
+#: far above any useful setting (the default is 40 x 60 and 170), low enough that a typing
+#: slip is refused, not run.
 #: The machine's memory bounds the population further (`liftmj.optimise.solve.check_budget`).
 MAX_POPULATION = 100_000
 MAX_GENERATIONS = 100_000
@@ -91,16 +92,17 @@ class GAConfig:
             cost should be smooth (C1) near the optimum. ``"least-squares"`` runs
             bounded trust-region Gauss-Newton (`scipy.optimize.least_squares`, trf) on a
             cost that is a sum of squares and offers ``residuals``, ``jacobian`` and
-            ``jacobian_rows`` (see `liftmj.ga.polish.LeastSquaresCost`); it suits many
+            ``jacobian_rows`` (see `liftmj.optimise.ga.LeastSquaresCost`); it suits many
             genes, since its Jacobian need not cost 2 d rows. The polished point (the best point
             seen, probes included) is returned only if it is strictly better than the GA's
             best.
         polish_evaluations: Hard cap on cost evaluations (rows) spent by the polish (>= 1);
             the ``"l-bfgs-b"`` polish stops before a call that would exceed it.
-        finish_iterations: After the last least-squares level of a solve (`liftmj.solve`),
-            up to this many L-BFGS-B iterations (>= 1) on the cost with its exact
-            Gauss-Newton gradient 2 Jᵀr (`liftmj.ga.polish.quasi_newton`); None (default):
-            none. Trust-region least squares models the cost by its residuals' first
+        finish_iterations: After the last least-squares level of a solve (`liftmj.solve`;
+            not after a raw GA, `polish=None` on the task's basis, whose raw result is the
+            lift), up to this many L-BFGS-B iterations (>= 1) on the cost with its gradient
+            2 Jᵀr from the cost's Jacobian (`liftmj.optimise.ga.quasi_newton`); None
+            (default): none. Trust-region least squares models the cost by its residuals' first
             derivatives only, so on a cost whose residuals stay large at the optimum (the
             pure-moment objective) it stops early, well above the optimum; the
             quasi-Newton finish learns the curvature it misses. A least-squares cost only.

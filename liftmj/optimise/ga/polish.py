@@ -263,7 +263,9 @@ def quasi_newton(
     """Bounded L-BFGS-B on a sum of squares Σ r², its gradient 2 Jᵀr from the cost's Jacobian.
 
     Each function-and-gradient evaluation costs one residual row plus `cost.jacobian_rows`.
-    A point with a non-finite residual is infeasible for the line search (f = inf).
+    It stops after `iterations`, at convergence, after 2 × `iterations` evaluations, or when
+    a line search fails; a point with a non-finite residual (f = inf) ends it too (scipy's
+    L-BFGS-B does not backtrack from one), at the best point found.
 
     Args:
         cost: The cost, with residuals and Jacobian.
