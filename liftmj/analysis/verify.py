@@ -307,12 +307,12 @@ def limit_to_strength(model: mujoco.MjModel, discrete: Replay,
         raise ValueError(f"limit_to_strength takes the discrete replay (replay_discrete), "
                          f"not the {discrete.name!r} one")
     joints = discrete.joints
-    m = _stepping_model(model, discrete.timestep_s, mujoco.mjtIntegrator.mjINT_EULER)
     ctrl = discrete.ctrl.copy()
     qpos, qvel = discrete.qpos, discrete.qvel
     pos, neg = strength.both_directions(qpos_to_paper(qpos[:-1], joints), qvel[:-1])
     over = np.flatnonzero(np.any((ctrl > pos) | (ctrl < -neg), axis=1))
-    if over.size:
+    if over.size:  # (a lift within strength needs no stepping model: a copy costs ms)
+        m = _stepping_model(model, discrete.timestep_s, mujoco.mjtIntegrator.mjINT_EULER)
         qpos, qvel = _euler(m, _actuator_ids(m, joints), qpos[0], qvel[0], ctrl,
                             clip_from=int(over[0]), strength=strength, joints=joints)
     return dataclasses.replace(discrete, name="strength_limited", qpos=qpos, qvel=qvel,
