@@ -189,3 +189,18 @@ def test_video_is_rendered(tmp_path: Path) -> None:
     # Real time at the requested rate: a 1.5 s lift at 10 frames per second.
     assert content["render"]["frames"] == pytest.approx(1.5 * 10, abs=1)
     assert _strict_json(out / "results.json")["render"] == content["render"]
+
+
+@pytest.mark.parametrize("polish", [True, False])
+def test_the_summary_names_the_finish_only_where_it_ran(polish: bool) -> None:
+    """With a polish the finish follows the least-squares level; after a raw GA (no polish,
+    the task's basis) none runs, though the settings ask for one."""
+    from liftmj.views import summary
+
+    config = ga.GAConfig.default(generations=3, population=8, finish_iterations=5)
+    if not polish:
+        config = config.replace(polish=None)
+    lift = pipeline.predict(Task.sample(), seed=0, ga_config=config)
+    assessed = pipeline.analyse(lift, strength_limited=False)
+    text = summary.table(results.results_file(assessed))
+    assert ("finished by at most 5 L-BFGS-B iterations" in text) is polish, text

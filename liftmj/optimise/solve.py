@@ -162,7 +162,7 @@ def stages(task: Task, config: ga.GAConfig, sizes: Sequence[int] | None = None
             task.basis is BasisKind.BSPLINE) else 0
         return min(task.samples, max(most, least))
 
-    raw = config.polish is None and len(plan) == 1
+    raw = config.keeps_raw_result(len(plan))
     out = [(plan[0], task.samples if raw else samples(plan[0], GA_SAMPLES))]
     out += [(size, samples(size, Task().samples)) for size in plan[1:-1]]
     if out[-1] != (plan[-1], task.samples):
@@ -292,8 +292,8 @@ def solve(
                           evaluations=problem.evaluations, wall_s=time.perf_counter() - clock))
     assert genes is not None
     final = problems[-1]  # the task's own problem: the last level is the task's basis and grid
-    raw = config.polish is None and len(plan) == 1  # the raw GA's result is the lift
-    if config.finish_iterations is not None and not raw:  # part of the last level
+    # The finish is part of the last level; a raw GA's result is the lift as it is.
+    if config.finish_iterations is not None and not config.keeps_raw_result(len(plan)):
         clock = time.perf_counter()
         genes, j, _ = ga.quasi_newton(
             final, genes, final.bounds, iterations=config.finish_iterations, f0=j,

@@ -108,7 +108,8 @@ def table(data: ResultsFile, *, wall_s: float | None = None) -> str:
               "least squares at "
               + ", ".join(f"basis {lv.basis_size}{_grid(lv)}" for lv in base[1:]) + ")"
               ) if len(base) > 1 else ""
-    finish = opt.settings.finish_iterations if opt.settings is not None else None
+    finish = (opt.settings.finish_iterations if opt.settings is not None
+              and not opt.settings.keeps_raw_result(len(base)) else None)
     more = (f", finished by at most {finish} L-BFGS-B iterations" if finish else "")
     more += (f", then {rounds} penalty-continuation round{'s' * (rounds > 1)}"
              if rounds else "")

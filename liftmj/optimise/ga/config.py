@@ -306,6 +306,12 @@ class GAConfig:
                      polish="least-squares", polish_evaluations=170)
         return preset.replace(**changes) if changes else preset
 
+    def keeps_raw_result(self, levels: int) -> bool:
+        """Whether a solve of this many basis sizes (`liftmj.optimise.solve.stages`) ends with
+        the GA's raw result: no polish and the GA on the task's basis alone, so no least
+        squares and no finish follow."""
+        return self.polish is None and levels == 1
+
     def replace(self, **changes: Any) -> GAConfig:
         """Return a copy with some fields changed (validated again).
 
