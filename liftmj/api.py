@@ -31,8 +31,8 @@ from liftmj.pipeline import Log, Outputs, analyse, predict, write_outputs
 from liftmj.progress import ProgressCallback
 from liftmj.records import Lift
 from liftmj.task import Task
-from liftmj.views.figure import FigureFormat
-from liftmj.views.figure import figure_format as as_figure_format
+from liftmj.views.formats import FigureFormat
+from liftmj.views.formats import figure_format as as_figure_format
 from liftmj.views.progress import Bars
 
 

@@ -39,8 +39,8 @@ from liftmj.optimise.solve import solve
 from liftmj.progress import ProgressCallback, report
 from liftmj.records import Lift, RenderInfo, Source
 from liftmj.task import Task
-from liftmj.views import plots, render
-from liftmj.views.figure import FigureFormat, figure_format
+from liftmj.views import render
+from liftmj.views.formats import FigureFormat, figure_format
 
 Log = Callable[[str], None]
 
@@ -189,8 +189,7 @@ def write_outputs(
         with outdir.atomic_folder(out_dir, outdir.Kind.RESULT, overwrite=overwrite) as tmp:
             start = time.perf_counter()
             if outputs.plots:
-                plots.write_all(assessed, tmp, extra=_extra_plots(assessed.lift),
-                                fmt=outputs.figure_format, progress=progress)
+                _write_plots(assessed, tmp, fmt=outputs.figure_format, progress=progress)
             if outputs.video:
                 # Rendered before results.json is written, so that it is written once.
                 info = render_outputs(tmp, _motion(assessed), body, fps=outputs.fps,
@@ -202,10 +201,20 @@ def write_outputs(
     return assessed
 
 
-def _extra_plots(lift: Lift) -> dict[str, plots.Plot]:
-    """Plots only some lifts have: the force-plate comparison of a measured lift."""
+def _write_plots(assessed: AssessedLift, out: Path, *, fmt: str | FigureFormat,
+                 progress: ProgressCallback | None = None) -> list[Path]:
+    """Every plot of an assessed lift into out, a measured lift's force-plate one included.
+
+    `liftmj.views.plots` is imported here and in `_write_comparison`, by the runs that draw:
+    matplotlib takes ~0.4 s to import, which a run without plots (a batch worker with
+    ``--no-plots``) never spends.
+    """
+    from liftmj.views import plots
+
+    lift = assessed.lift
     has_ground = lift.measurement is not None and lift.measurement.ground is not None
-    return {"ground": plots.Plot(plots.plot_ground)} if has_ground else {}
+    extra = {"ground": plots.Plot(plots.plot_ground)} if has_ground else {}
+    return plots.write_all(assessed, out, extra=extra, fmt=fmt, progress=progress)
 
 
 def predict(
@@ -308,7 +317,7 @@ def replot(out_dir: str | os.PathLike[str], *,
     assessed = AssessedLift(lift=lift, assessment=assess(lift, Body.for_task(lift.task)))
     with outdir.updating(folder.path) as tmp:  # moved in and listed in the folder's marker
         # The plots draw the lift and its assessment only: no forward replays needed.
-        written = plots.write_all(assessed, tmp, extra=_extra_plots(lift), fmt=fmt)
+        written = _write_plots(assessed, tmp, fmt=fmt)
     return [folder.path / path.name for path in written]
 
 
@@ -326,6 +335,8 @@ def write_comparison(measured: Lift, predicted: Lift, out_dir: str | os.PathLike
 
 def _write_comparison(measured: Lift, predicted: Lift, out: Path, *,
                       fmt: FigureFormat = FigureFormat.PNG) -> Comparison:
+    from liftmj.views import plots  # drawn only here (see _write_plots)
+
     data = compare(measured, predicted)
     (out / "comparison.json").write_text(json.dumps(data.to_dict(), indent=2) + "\n",
                                          encoding="utf-8")

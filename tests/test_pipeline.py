@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 import os
 import stat
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -204,3 +206,24 @@ def test_the_summary_names_the_finish_only_where_it_ran(polish: bool) -> None:
     assessed = pipeline.analyse(lift, strength_limited=False)
     text = summary.table(results.results_file(assessed))
     assert ("finished by at most 5 L-BFGS-B iterations" in text) is polish, text
+
+
+def test_a_run_without_plots_never_imports_matplotlib(tmp_path: Path) -> None:
+    """matplotlib takes ~0.4 s to import: a lift without plots (as a batch worker with
+    --no-plots runs it) and the batch machinery leave it unloaded; a replot loads it."""
+    script = (
+        "import sys\n"
+        "from pathlib import Path\n"
+        "from liftmj import batch, pipeline\n"
+        "from liftmj.optimise import ga\n"
+        "from liftmj.task import Task\n"
+        "tiny = ga.GAConfig.default().replace(population=12, generations=4, polish=None)\n"
+        "out = Path(sys.argv[1]) / 'lift'\n"
+        "pipeline.run(Task.sample(), out, ga_config=tiny,\n"
+        "             outputs=pipeline.Outputs(video=False, plots=False))\n"
+        "before = 'matplotlib' in sys.modules\n"
+        "pipeline.replot(out)\n"
+        "print(before, 'matplotlib' in sys.modules, (out / 'angles.png').is_file())\n")
+    done = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True,
+                          text=True, check=True, env={**os.environ, "MUJOCO_GL": "egl"})
+    assert done.stdout.split() == ["False", "True", "True"], done.stderr

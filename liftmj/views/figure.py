@@ -9,7 +9,6 @@ gives the same bytes.
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -18,8 +17,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from liftmj._check import choice
 from liftmj.records import Lift
+from liftmj.views.formats import FigureFormat, figure_format
 
 #: Resolution of the PNG files, dots per inch.
 DPI = 150
@@ -32,27 +31,10 @@ JOINT_COLORS: Mapping[str, str] = {"ankle": "tab:blue", "knee": "tab:orange",
 TIME_LABEL = "time (s)"
 
 
-class FigureFormat(enum.StrEnum):
-    """The file format of the figures."""
-
-    PNG = "png"  # raster at DPI
-    SVG = "svg"  # vector
-    PDF = "pdf"  # vector
-
-
 #: Metadata that would make two writes of the same figure differ (their dates).
 _NO_DATE: Mapping[FigureFormat, dict[str, None]] = {
     FigureFormat.PNG: {}, FigureFormat.SVG: {"Date": None},
     FigureFormat.PDF: {"CreationDate": None}}
-
-
-def figure_format(value: str | FigureFormat, field: str = "figure format") -> FigureFormat:
-    """A figure format from its name.
-
-    Raises:
-        InputError: not png, svg or pdf.
-    """
-    return choice(field, value, FigureFormat)
 
 
 def new_figure(width_in: float = 10.0, height_in: float = 6.0) -> Figure:

@@ -32,14 +32,13 @@ from liftmj.views.convergence import plot_convergence
 from liftmj.views.figure import (
     JOINT_COLORS,
     TIME_LABEL,
-    FigureFormat,
-    figure_format,
     finish,
     grid,
     new_figure,
     outside_legend,
     save,
 )
+from liftmj.views.formats import FigureFormat, figure_format
 from liftmj.views.sagittal import plot_load_path, plot_stroboscope_stick
 
 #: A plot: draws one assessed lift into one file (its format from the file's suffix).
