@@ -23,6 +23,7 @@ from liftmj.optimise.ga import (
     encode,
     least_squares,
     minimize,
+    polish,
     quasi_newton,
 )
 from liftmj.optimise.ga.loop import PLAIN_COST_POLISH_EVALUATIONS
@@ -516,16 +517,50 @@ def box_problem(pairs: int, inside: bool) -> tuple[np.ndarray, np.ndarray, float
     return bounds, x_star, f_star
 
 
-@pytest.mark.parametrize("pairs", [1, 3, 5])
+#: Rosenbrock pairs whose 2 x pairs genes reach polish.COMPRESS_GENES (the compressed path).
+COMPRESSED_PAIRS = polish.COMPRESS_GENES // 2
+
+
+def test_compress_keeps_the_least_squares_model(monkeypatch: pytest.MonkeyPatch):
+    """r̃ and J̃ give the cost, JᵀJ, Jᵀr and the Gauss-Newton step of r and J (numpy's
+    lstsq), for a full-rank J (Cholesky) and a rank-deficient one (the eigen path)."""
+    rng = np.random.default_rng(3)
+    full = rng.standard_normal((50, 6)) * np.logspace(0, 3, 6)  # columns of unequal size
+    deficient = np.column_stack([full[:, :4], full[:, 0] + full[:, 1], 2.0 * full[:, 2]])
+    eigh = np.linalg.eigh
+    paths: list[str] = []
+    monkeypatch.setattr(np.linalg, "eigh", lambda a: paths.append("eigen") or eigh(a))
+    for jac in (full, deficient):
+        r = rng.standard_normal(50)
+        small, small_jac = polish.compress(r, jac)
+        d = jac.shape[1]
+        assert small.shape == (d + 1,) and small_jac.shape == (d + 1, d)
+        assert small @ small == pytest.approx(r @ r, rel=1e-12)
+        np.testing.assert_allclose(small_jac.T @ small_jac, jac.T @ jac, rtol=1e-10,
+                                   atol=1e-10 * np.abs(jac.T @ jac).max())
+        np.testing.assert_allclose(small_jac.T @ small, jac.T @ r, rtol=1e-9,
+                                   atol=1e-9 * np.abs(jac.T @ r).max())
+        step = np.linalg.lstsq(jac, -r, rcond=1e-12)[0]
+        np.testing.assert_allclose(np.linalg.lstsq(small_jac, -small, rcond=1e-12)[0], step,
+                                   rtol=1e-6, atol=1e-9 * np.abs(step).max())
+    assert paths == ["eigen"]  # Cholesky for the full-rank J, the eigen root for the other
+
+
+@pytest.mark.parametrize("pairs", [1, 3, 5, COMPRESSED_PAIRS])
 @pytest.mark.parametrize("inside", [True, False])
-def test_least_squares_reaches_the_box_minimum(pairs: int, inside: bool):
+def test_least_squares_reaches_the_box_minimum(pairs: int, inside: bool,
+                                              monkeypatch: pytest.MonkeyPatch):
     bounds, x_star, f_star = box_problem(pairs, inside)
     cost = Rosenbrock(2 * pairs)
     x0 = rosenbrock_start(bounds)
     f0 = float(np.sum(cost._r(x0) ** 2))
-    budget = 3000
+    compress, compressed = polish.compress, []
+    monkeypatch.setattr(polish, "compress", lambda *a: compressed.append(1) or compress(*a))
+    budget = 3000 * (1 + (pairs >= COMPRESSED_PAIRS))
     x, f, used = least_squares(cost, x0, bounds, max_evaluations=budget, f0=f0)
     assert used == cost.rows <= budget
+    # From COMPRESS_GENES genes on, every residual call is compressed with its Jacobian.
+    assert len(compressed) == (cost.jacobians if pairs >= COMPRESSED_PAIRS else 0)
     np.testing.assert_allclose(x, x_star, rtol=0, atol=LSQ_X_TOL)
     assert f == pytest.approx(f_star, abs=LSQ_F_TOL)
     assert f == pytest.approx(float(np.sum(cost._r(x) ** 2)), rel=1e-12, abs=1e-300)
@@ -570,9 +605,10 @@ def test_least_squares_holds_genes_with_equal_bounds():
 
 @pytest.mark.parametrize("budget", [1, ROSENBROCK_JACOBIAN_ROWS, ROSENBROCK_JACOBIAN_ROWS + 1,
                                     30, 100])
-def test_least_squares_never_exceeds_its_budget(budget: int):
-    bounds, _, _ = rosenbrock_box(3)
-    cost = Rosenbrock(6)
+@pytest.mark.parametrize("pairs", [3, COMPRESSED_PAIRS])
+def test_least_squares_never_exceeds_its_budget(budget: int, pairs: int):
+    bounds, _, _ = rosenbrock_box(pairs)
+    cost = Rosenbrock(2 * pairs)
     x0 = rosenbrock_start(bounds)
     x, f, used = least_squares(cost, x0, bounds, max_evaluations=budget)
     assert used == cost.rows <= budget

@@ -7,12 +7,13 @@ L-BFGS-B on its gradient 2 Jᵀr)."""
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from scipy import optimize
+from scipy import linalg, optimize
 
 from liftmj._threads import single_threaded_blas
 from liftmj.optimise.ga.config import GAConfig
@@ -21,6 +22,16 @@ from liftmj.optimise.ga.operators import CostFunction, evaluate
 #: Central-difference step of the "l-bfgs-b" polish, as a fraction of each gene's range
 #: (about eps**(1/3), the step that balances truncation and rounding error).
 _FD_STEP = 6e-6
+
+#: Genes from which `least_squares` hands scipy its problem compressed to d + 1 residuals
+#: (`compress`). scipy's exact trust-region step takes an SVD of the (m + d) x d Jacobian
+#: every iteration; compressed it is (2 d + 1) x d, after a d x d Gram matrix and its
+#: Cholesky factor. Measured on one thread here (m residuals): 3.7x faster at d = 40,
+#: m = 1220; 4.0x at d = 160, m = 2580 (the MUR objective's bspline n = 32); 1.4x at d = 160,
+#: m = 645 (the pure-moment one); 2x at d = 12-20 but under half a millisecond there, so
+#: smaller problems (the default's GA polish and levels) keep scipy's own path, and their
+#: results are bit for bit what they were.
+COMPRESS_GENES = 40
 
 #: Called by a polish after each cost call as progress(evaluations used, best cost so far).
 PolishProgress = Callable[[int, float], None]
@@ -176,6 +187,40 @@ def _polish_lbfgsb(
     return state.x, state.f, state.n
 
 
+def compress(r: np.ndarray, jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The same least-squares model in d + 1 residuals: (r̃, J̃) with r̃·r̃ = r·r,
+    J̃ᵀJ̃ = JᵀJ and J̃ᵀr̃ = Jᵀr, which is all a Gauss-Newton trust-region step uses.
+
+    J̃ = [R; 0] with RᵀR = JᵀJ (Cholesky; for a rank-deficient J the square root from the
+    eigendecomposition, with a pseudo-inverse), r̃ = [R⁻ᵀJᵀr; the rest of |r|]: r's part in
+    J's column space in R's coordinates (Qᵀr of J = QR), and the norm of the remainder.
+
+    Args:
+        r: (m,) residuals.
+        jac: (m, d) their Jacobian.
+
+    Returns:
+        r̃ (d + 1,) and J̃ (d + 1, d).
+    """
+    d = jac.shape[1]
+    gram, grad = jac.T @ jac, jac.T @ r
+    tiny = d * np.finfo(float).eps  # relative size of an eigenvalue lost to rounding
+    try:
+        root = linalg.cholesky(gram)  # upper: RᵀR = JᵀJ
+    except linalg.LinAlgError:  # not positive definite to rounding
+        root = None
+    if root is not None and np.min(np.diag(root)) ** 2 > tiny * np.max(np.diag(gram)):
+        part = linalg.solve_triangular(root, grad, trans="T")
+    else:  # (nearly) rank-deficient: the eigen square root, J's null space left out
+        lam, vec = np.linalg.eigh(gram)
+        keep = lam > tiny * max(lam[-1], 0.0)
+        scale = np.sqrt(np.where(keep, lam, 0.0))
+        root = scale[:, None] * vec.T
+        part = np.where(keep, vec.T @ grad / np.where(keep, scale, 1.0), 0.0)
+    rest = math.sqrt(max(float(r @ r) - float(part @ part), 0.0))
+    return np.append(part, rest), np.vstack([root, np.zeros((1, d))])
+
+
 @single_threaded_blas()
 def least_squares(
     cost: LeastSquaresCost,
@@ -190,7 +235,10 @@ def least_squares(
     """Bounded trust-region least squares (scipy's `trf`) on the cost's residuals.
 
     Gauss-Newton steps use the cost's own Jacobian, so one iteration costs one residual row
-    plus `cost.jacobian_rows`, whatever the dimension. BLAS and OpenMP pools run
+    plus `cost.jacobian_rows`, whatever the dimension. From COMPRESS_GENES free genes on,
+    scipy sees the problem compressed to d + 1 residuals (`compress`: the same steps, to
+    rounding, at a fraction of the linear algebra), and each residual call brings its
+    Jacobian along (a rejected step costs both). BLAS and OpenMP pools run
     single-threaded meanwhile (`liftmj._threads`).
 
     Args:
@@ -221,6 +269,15 @@ def least_squares(
             raise _PolishBudgetError
         state.n += rows
 
+    # Compressed (`compress`), each residual call brings its point's Jacobian along: the
+    # compressed residuals are in the coordinates of that Jacobian's factor.
+    squeeze = int(np.sum(free)) >= COMPRESS_GENES
+    model: list[tuple[bytes, np.ndarray]] = []  # the compressed Jacobian at fun's last point
+
+    def jacobian(z: np.ndarray) -> np.ndarray:
+        spend(cost.jacobian_rows)
+        return np.asarray(cost.jacobian(full(z)), dtype=float)[:, free]
+
     def fun(z: np.ndarray) -> np.ndarray:
         spend(1)
         x = full(z)
@@ -228,16 +285,25 @@ def least_squares(
         if not np.all(np.isfinite(r)):
             if state.n == 1:
                 raise _PolishBudgetError  # trf cannot start from an infeasible point
-            return r  # trf shrinks its trust region and tries a shorter step
+            # trf shrinks its trust region and tries a shorter step
+            return np.full(len(z) + 1, np.inf) if squeeze else r
         f = float(r @ r)
         if f < state.f:
             state.x, state.f = x.copy(), f
         state.tell(progress)
-        return r
+        if not squeeze:
+            return r
+        small, small_jac = compress(r, jacobian(z))
+        model[:] = [(z.tobytes(), small_jac)]
+        return small
 
     def jac(z: np.ndarray) -> np.ndarray:
-        spend(cost.jacobian_rows)
-        return np.asarray(cost.jacobian(full(z)), dtype=float)[:, free]
+        if not squeeze:
+            return jacobian(z)
+        key, small_jac = model[0]
+        if key != z.tobytes():  # trf asks for the Jacobian where it last evaluated
+            raise AssertionError("least_squares: a Jacobian away from the last residuals")
+        return small_jac
 
     if np.any(free):
         with contextlib.suppress(_PolishBudgetError):
