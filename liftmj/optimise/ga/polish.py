@@ -28,14 +28,13 @@ _FD_STEP = 6e-6
 #: every iteration; compressed it is (2 d + 1) x d, after a d x d Gram matrix and its
 #: Cholesky factor (one thread here, m residuals: 4.0x faster at d = 160, m = 2580; 1.4x at
 #: d = 160, m = 645; 3.7x at d = 40, m = 1220, but 2.2 against 0.6 ms). But each trial
-#: point then needs its Jacobian, also when trf rejects the step. Measured on the solve
-#: (`scripts/basis_study.py`'s tasks, CPU seconds, median of 3 seeds, compressed against
-#: not): the MUR objective's bspline n = 32 free 6.9 against 15.5 s of wall, n = 16 fixed
-#: 6.2 against 7.8 s, free 3.0 against 3.2 s; the pure-moment n = 16 free 4.15 against 4.25
-#: s; at 40 genes no gain or a loss (bspline n = 8: 2.72 against 2.75 s; poly n = 8: 3.0
-#: against 2.5 s). Smaller problems (the default's GA polish and levels among them) keep
-#: scipy's own path, bit for bit what they were.
-COMPRESS_GENES = 80
+#: point then needs its Jacobian, also when trf rejects the step. On whole solves
+#: (`scripts/bench_lsq.py`, CPU time, compressed against not): 1.3-1.7x less at 120 genes
+#: (bspline n = 24, either objective) and 1.6-1.7x at 160 (n = 32); none at 80 (n = 16:
+#: 0.95-1.02x) and a loss at 40 (poly n = 8 on the MUR objective: 3.0 against 2.5 s). Smaller
+#: problems (the default's GA polish and levels among them) keep scipy's own path, bit for
+#: bit what they were.
+COMPRESS_GENES = 100
 
 #: Called by a polish after each cost call as progress(evaluations used, best cost so far).
 PolishProgress = Callable[[int, float], None]
