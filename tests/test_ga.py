@@ -523,27 +523,97 @@ COMPRESSED_PAIRS = polish.COMPRESS_GENES // 2
 
 def test_compress_keeps_the_least_squares_model(monkeypatch: pytest.MonkeyPatch):
     """r̃ and J̃ give the cost, JᵀJ, Jᵀr and the Gauss-Newton step of r and J (numpy's
-    lstsq), for a full-rank J (Cholesky) and a rank-deficient one (the eigen path)."""
+    lstsq), compared in units of J's column norms (as scipy's x_scale="jac" sees them): for
+    a full-rank J with columns nine decades apart (Cholesky), a rank-deficient one and a
+    nearly rank-deficient one (the eigen path)."""
     rng = np.random.default_rng(3)
-    full = rng.standard_normal((50, 6)) * np.logspace(0, 3, 6)  # columns of unequal size
-    deficient = np.column_stack([full[:, :4], full[:, 0] + full[:, 1], 2.0 * full[:, 2]])
+    base = rng.standard_normal((50, 6))
+    full = base * np.logspace(0, -9, 6)
+    deficient = np.column_stack([base[:, :4], base[:, 0] + base[:, 1], 2.0 * base[:, 2]])
+    nearly = np.column_stack([base[:, :5], base[:, 0] + 1e-8 * base[:, 5]])
     eigh = np.linalg.eigh
     paths: list[str] = []
     monkeypatch.setattr(np.linalg, "eigh", lambda a: paths.append("eigen") or eigh(a))
-    for jac in (full, deficient):
+    for jac, rank_full in ((full, True), (deficient, False), (nearly, False)):
         r = rng.standard_normal(50)
         small, small_jac = polish.compress(r, jac)
         d = jac.shape[1]
         assert small.shape == (d + 1,) and small_jac.shape == (d + 1, d)
         assert small @ small == pytest.approx(r @ r, rel=1e-12)
-        np.testing.assert_allclose(small_jac.T @ small_jac, jac.T @ jac, rtol=1e-10,
-                                   atol=1e-10 * np.abs(jac.T @ jac).max())
-        np.testing.assert_allclose(small_jac.T @ small, jac.T @ r, rtol=1e-9,
-                                   atol=1e-9 * np.abs(jac.T @ r).max())
-        step = np.linalg.lstsq(jac, -r, rcond=1e-12)[0]
-        np.testing.assert_allclose(np.linalg.lstsq(small_jac, -small, rcond=1e-12)[0], step,
-                                   rtol=1e-6, atol=1e-9 * np.abs(step).max())
-    assert paths == ["eigen"]  # Cholesky for the full-rank J, the eigen root for the other
+        norms = np.linalg.norm(jac, axis=0)
+        unit, small_unit = jac / norms, small_jac / norms
+        np.testing.assert_allclose(small_unit.T @ small_unit, unit.T @ unit, rtol=0,
+                                   atol=1e-10)
+        np.testing.assert_allclose(small_unit.T @ small, unit.T @ r, rtol=0,
+                                   atol=1e-9 * np.linalg.norm(r))
+        if rank_full:
+            step = np.linalg.lstsq(unit, -r, rcond=None)[0]
+            np.testing.assert_allclose(np.linalg.lstsq(small_unit, -small, rcond=None)[0],
+                                       step, rtol=1e-8, atol=1e-10 * np.abs(step).max())
+    assert paths == ["eigen", "eigen"]  # Cholesky for the full-rank J only
+
+
+class _ScaledCurve:
+    """A nonlinear least-squares test problem of `d` genes whose columns are eight decades
+    apart: r = A (s∘x) + 0.3 sin(A (s∘x)) − b, s = logspace(0, −8)."""
+
+    jacobian_rows = 3
+
+    def __init__(self, d: int, m: int) -> None:
+        rng = np.random.default_rng(11)
+        self.a = rng.standard_normal((m, d)) / np.sqrt(d)
+        self.s = np.logspace(0.0, -8.0, d)
+        self.b = rng.standard_normal(m)
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        u = self.a @ (self.s * x)
+        return u + 0.3 * np.sin(u) - self.b
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        u = self.a @ (self.s * x)
+        return (1.0 + 0.3 * np.cos(u))[:, None] * self.a * self.s
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.sum(np.array([self.residuals(row) for row in x]) ** 2, axis=1)
+
+
+@pytest.mark.parametrize("budget", [40, 400])
+def test_compressed_least_squares_takes_scipys_steps(budget: int,
+                                                     monkeypatch: pytest.MonkeyPatch):
+    """The compressed path and scipy's own on the same badly scaled problem, stopped early
+    (40 rows: a few steps) and late: the same point to rounding."""
+    d = polish.COMPRESS_GENES
+    cost = _ScaledCurve(d, 3 * d)
+    x0 = np.zeros(d)
+    span = 1e8 * np.ones(d)  # bounds far outside the minimum, in the genes' units
+    bounds = np.column_stack([x0 - span, x0 + span])
+    got = least_squares(cost, x0, bounds, max_evaluations=budget)
+    monkeypatch.setattr(polish, "COMPRESS_GENES", 1 << 62)
+    want = least_squares(cost, x0, bounds, max_evaluations=budget)
+    assert got[1] < float(cost.residuals(x0) @ cost.residuals(x0))  # it moved
+    assert got[1] == pytest.approx(want[1], rel=1e-9)
+    # In the units the problem is well posed in (the genes times their column scale).
+    np.testing.assert_allclose(cost.s * got[0], cost.s * want[0], rtol=0, atol=1e-7)
+
+
+def test_compressed_least_squares_survives_a_non_finite_jacobian():
+    """A trial point whose residuals are finite but whose Jacobian is not (here: every point
+    but the start) is an infeasible step, as a non-finite residual is: trf shrinks its step
+    until the budget ends, and the start is kept."""
+    d = polish.COMPRESS_GENES
+    curve = _ScaledCurve(d, 3 * d)
+    x0 = np.zeros(d)
+
+    class Broken(_ScaledCurve):
+        def jacobian(self, x: np.ndarray) -> np.ndarray:
+            return curve.jacobian(x) if not np.any(x) else np.full((3 * d, d), np.nan)
+
+    cost = Broken(d, 3 * d)
+    f0 = float(curve.residuals(x0) @ curve.residuals(x0))
+    bounds = np.column_stack([x0 - 1e8, x0 + 1e8])
+    x, f, used = least_squares(cost, x0, bounds, max_evaluations=60, f0=f0)
+    assert used <= 60 and f <= f0
+    assert f == pytest.approx(float(curve.residuals(x) @ curve.residuals(x)), rel=1e-12)
 
 
 @pytest.mark.parametrize("pairs", [1, 3, 5, COMPRESSED_PAIRS])

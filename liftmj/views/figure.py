@@ -1,4 +1,5 @@
-"""What every figure shares: the canvas, the file formats, the caption, the colours.
+"""What every figure shares: the canvas, saving in each file format, the caption, the
+colours (the formats themselves are in `liftmj.views.formats`, without matplotlib).
 
 Figures are drawn with `matplotlib.figure.Figure` on an Agg canvas: no pyplot global state,
 safe in threads and headless. `save` writes PNG at `DPI` (raster, for screens and slides)

@@ -6,9 +6,10 @@ Every plot is a function ``plot_x(assessed, path) -> None`` registered in `PLOTS
 name of its file (``angles`` -> ``angles.png``, ``.svg`` or ``.pdf``: `FigureFormat`), with
 whether it applies to a measured lift (the convergence plot does not). Plots draw what the
 lift and its assessment hold; they compute no physics. `write_all` writes those that apply
-(plus any extra plot functions passed to it). The canvas, formats and shared styling are in
-`liftmj.views.figure`; the sagittal-plane drawings in `liftmj.views.sagittal`, the
-optimiser's convergence in `liftmj.views.convergence`.
+(plus any extra plot functions passed to it). The canvas and shared styling are in
+`liftmj.views.figure`, the file formats in `liftmj.views.formats`; the sagittal-plane
+drawings in `liftmj.views.sagittal`, the optimiser's convergence in
+`liftmj.views.convergence`.
 """
 
 from __future__ import annotations

@@ -194,25 +194,32 @@ def compress(r: np.ndarray, jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The same least-squares model in d + 1 residuals: (r̃, J̃) with r̃·r̃ = r·r,
     J̃ᵀJ̃ = JᵀJ and J̃ᵀr̃ = Jᵀr, which is all a Gauss-Newton trust-region step uses.
 
-    J̃ = [R; 0] with RᵀR = JᵀJ (Cholesky; for a rank-deficient J the square root from the
-    eigendecomposition, with a pseudo-inverse), r̃ = [R⁻ᵀJᵀr; the rest of |r|]: r's part in
-    J's column space in R's coordinates (Qᵀr of J = QR), and the norm of the remainder.
+    J̃ = [R; 0] with RᵀR = JᵀJ, r̃ = [R⁻ᵀJᵀr; the rest of |r|]: r's part in J's column space
+    in R's coordinates (Qᵀr of J = QR), and the norm of the remainder. R is the Cholesky
+    factor of the Gram matrix of J's columns scaled to unit norm, scaled back (so that, like
+    scipy's x_scale="jac", it does not depend on the genes' units); for a (nearly)
+    rank-deficient J, the square root from the eigendecomposition, J's null space left out.
+    The Gram matrix squares J's condition number: the model is the same to rounding while
+    that stays well below 1/eps.
 
     Args:
         r: (m,) residuals.
-        jac: (m, d) their Jacobian.
+        jac: (m, d) their Jacobian, finite.
 
     Returns:
         r̃ (d + 1,) and J̃ (d + 1, d).
     """
     d = jac.shape[1]
-    gram, grad = jac.T @ jac, jac.T @ r
+    norms = np.linalg.norm(jac, axis=0)
+    norms[norms == 0.0] = 1.0
+    unit = jac / norms
+    gram, grad = unit.T @ unit, unit.T @ r  # the Gram matrix has a unit diagonal
     tiny = d * np.finfo(float).eps  # relative size of an eigenvalue lost to rounding
     try:
-        root = linalg.cholesky(gram)  # upper: RᵀR = JᵀJ
+        root = linalg.cholesky(gram)  # upper: RᵀR = the Gram matrix
     except linalg.LinAlgError:  # not positive definite to rounding
         root = None
-    if root is not None and np.min(np.diag(root)) ** 2 > tiny * np.max(np.diag(gram)):
+    if root is not None and np.min(np.diag(root)) ** 2 > tiny:
         part = linalg.solve_triangular(root, grad, trans="T")
     else:  # (nearly) rank-deficient: the eigen square root, J's null space left out
         lam, vec = np.linalg.eigh(gram)
@@ -221,7 +228,7 @@ def compress(r: np.ndarray, jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         root = scale[:, None] * vec.T
         part = np.where(keep, vec.T @ grad / np.where(keep, scale, 1.0), 0.0)
     rest = math.sqrt(max(float(r @ r) - float(part @ part), 0.0))
-    return np.append(part, rest), np.vstack([root, np.zeros((1, d))])
+    return np.append(part, rest), np.vstack([root * norms, np.zeros((1, d))])
 
 
 @single_threaded_blas()
@@ -239,9 +246,10 @@ def least_squares(
 
     Gauss-Newton steps use the cost's own Jacobian, so one iteration costs one residual row
     plus `cost.jacobian_rows`, whatever the dimension. From COMPRESS_GENES free genes on,
-    scipy sees the problem compressed to d + 1 residuals (`compress`: the same steps, to
-    rounding, at a fraction of the linear algebra), and each residual call brings its
-    Jacobian along (a rejected step costs both). BLAS and OpenMP pools run
+    scipy sees the problem compressed to d + 1 residuals (`compress`: for m ≥ d residuals
+    the same steps, to rounding, at a fraction of the linear algebra), and each residual
+    call brings its Jacobian along: a rejected step costs both, so the same budget buys a
+    few per cent fewer iterations. BLAS and OpenMP pools run
     single-threaded meanwhile (`liftmj._threads`).
 
     Args:
@@ -296,7 +304,12 @@ def least_squares(
         state.tell(progress)
         if not squeeze:
             return r
-        small, small_jac = compress(r, jacobian(z))
+        jac_z = jacobian(z)
+        if not np.all(np.isfinite(jac_z)):  # trf cannot step from here: as for r above
+            if state.n == 1 + cost.jacobian_rows:
+                raise _PolishBudgetError
+            return np.full(len(z) + 1, np.inf)
+        small, small_jac = compress(r, jac_z)
         model[:] = [(z.tobytes(), small_jac)]
         return small
 
