@@ -290,13 +290,15 @@ def least_squares(
         return np.asarray(cost.jacobian(full(z)), dtype=float)[:, free]
 
     def fun(z: np.ndarray) -> np.ndarray:
+        first = state.n == 0
         spend(1)
         x = full(z)
         r = np.asarray(cost.residuals(x), dtype=float)
+        # At an infeasible point trf shrinks its trust region and tries a shorter step; it
+        # cannot start from one.
         if not np.all(np.isfinite(r)):
-            if state.n == 1:
-                raise _PolishBudgetError  # trf cannot start from an infeasible point
-            # trf shrinks its trust region and tries a shorter step
+            if first:
+                raise _PolishBudgetError
             return np.full(len(z) + 1, np.inf) if squeeze else r
         f = float(r @ r)
         if f < state.f:
@@ -305,8 +307,8 @@ def least_squares(
         if not squeeze:
             return r
         jac_z = jacobian(z)
-        if not np.all(np.isfinite(jac_z)):  # trf cannot step from here: as for r above
-            if state.n == 1 + cost.jacobian_rows:
+        if not np.all(np.isfinite(jac_z)):  # trf cannot step from here either
+            if first:
                 raise _PolishBudgetError
             return np.full(len(z) + 1, np.inf)
         small, small_jac = compress(r, jac_z)
